@@ -1,0 +1,26 @@
+"""ffmip: Fast Footprint MIPmapping for Blender.
+
+The package is bpy-free: ``import ffmip`` needs only numpy and the native
+extension. The Blender layer lives in its own subpackages and imports bpy
+only when it is used.
+"""
+
+from ._native import Path
+from .api import MODES, FilterResult, MipMap, filter, paper_premise
+from .cache import clear_table_memory, set_cache_directory, table_cache_stats
+from .tables import table_sizes
+
+from ._version import __version__
+
+__all__ = [
+    "MODES",
+    "FilterResult",
+    "MipMap",
+    "Path",
+    "clear_table_memory",
+    "filter",
+    "paper_premise",
+    "set_cache_directory",
+    "table_cache_stats",
+    "table_sizes",
+]

@@ -1,0 +1,188 @@
+// Exact area coverage of polygons over a unit texel grid.
+//
+// Three exact modes share this: table generation (triangles over the window),
+// ffm_exact (the unsnapped quad over its window) and the reference (the quad
+// over level 0, through the row sums). All rest on one walk that splits a
+// segment where it crosses the grid lines, so their cost follows the
+// perimeter in texels.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "vec2.h"
+
+namespace ffmip {
+
+// ---- Segment walk ----------------------------------------------------------
+
+// Calls piece(i, j, a, b) for each part a->b of the segment p->q that lies in
+// one grid cell [i, i+1] x [j, j+1], in order from p to q. Zero-length parts
+// can occur where the segment touches a grid line; they carry no area.
+template <class Piece>
+void walk_segment(Vec2 p, Vec2 q, Piece&& piece) {
+    const double dx = q.x - p.x, dy = q.y - p.y;
+    int i = static_cast<int>(std::floor(p.x)), j = static_cast<int>(std::floor(p.y));
+    const int i_end = static_cast<int>(std::floor(q.x)), j_end = static_cast<int>(std::floor(q.y));
+    const int si = dx > 0 ? 1 : -1, sj = dy > 0 ? 1 : -1;
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    // Parameter t of the next vertical and horizontal grid-line crossing.
+    double tx = dx != 0 ? ((dx > 0 ? i + 1 : i) - p.x) / dx : inf;
+    double ty = dy != 0 ? ((dy > 0 ? j + 1 : j) - p.y) / dy : inf;
+    const double step_x = dx != 0 ? 1.0 / std::fabs(dx) : inf;
+    const double step_y = dy != 0 ? 1.0 / std::fabs(dy) : inf;
+    int crossings = std::abs(i_end - i) + std::abs(j_end - j);
+    Vec2 a = p;
+    while (crossings-- > 0) {
+        const bool cross_x = tx <= ty;
+        const double t = std::min(cross_x ? tx : ty, 1.0);
+        const Vec2 b{p.x + dx * t, p.y + dy * t};
+        piece(i, j, a, b);
+        a = b;
+        if (cross_x) {
+            i += si;
+            tx += step_x;
+        } else {
+            j += sj;
+            ty += step_y;
+        }
+    }
+    piece(i, j, a, q);
+}
+
+// ---- Coverage accumulation ---------------------------------------------------
+
+// Coverage of closed polygons over a w x h window of cells whose lower-left
+// cell is (x0, y0). Each edge part adds its signed height to the cell it lies
+// in, split by where it sits in the cell, and the row's running sum turns that
+// into the area covered (the signed-area accumulation of font rasterisers).
+// Parts left of the window still add their full height; parts right of it add
+// nothing. Cell values end in [0, 1] (fraction of the cell covered).
+class CoverageGrid {
+  public:
+    // storage is reused between pixels to keep allocation off the hot path.
+    CoverageGrid(int x0, int y0, int w, int h, std::vector<double>& storage)
+        : x0_(x0), y0_(y0), w_(w), h_(h), acc_(storage) {
+        acc_.assign(static_cast<size_t>(w + 1) * h, 0.0);
+    }
+
+    int width() const { return w_; }
+    int height() const { return h_; }
+    int x0() const { return x0_; }
+    int y0() const { return y0_; }
+
+    // Adds a closed polygon of n vertices; orientation does not matter.
+    void add_polygon(const Vec2* v, int n) {
+        double area2 = 0;
+        for (int k = 0; k < n; ++k) area2 += cross(v[k], v[(k + 1) % n]);
+        // A counter-clockwise loop accumulates negative coverage with this rule.
+        const double sign = area2 > 0 ? -1.0 : 1.0;
+        for (int k = 0; k < n; ++k) add_edge(v[k], v[(k + 1) % n], sign);
+    }
+
+    // Turns the accumulated edge heights into per-cell coverage (call once).
+    void finish() {
+        for (int r = 0; r < h_; ++r) {
+            double run = 0;
+            double* row = &acc_[static_cast<size_t>(r) * (w_ + 1)];
+            for (int c = 0; c < w_; ++c) {
+                run += row[c];
+                row[c] = std::clamp(run, 0.0, 1.0);
+            }
+        }
+    }
+    // Coverage of window cell (c, r) after finish().
+    double coverage(int c, int r) const { return acc_[static_cast<size_t>(r) * (w_ + 1) + c]; }
+
+  private:
+    void add_edge(Vec2 p, Vec2 q, double sign) {
+        walk_segment(p, q, [&](int i, int j, Vec2 a, Vec2 b) {
+            const int r = j - y0_;
+            if (r < 0 || r >= h_) return;
+            const double dy = (b.y - a.y) * sign;
+            if (dy == 0) return;
+            double* row = &acc_[static_cast<size_t>(r) * (w_ + 1)];
+            const int c = i - x0_;
+            if (c < 0) {
+                row[0] += dy;
+            } else if (c < w_) {
+                const double f = std::clamp(0.5 * (a.x + b.x) - i, 0.0, 1.0);
+                row[c] += dy * (1.0 - f);
+                row[c + 1] += dy * f;
+            }
+        });
+    }
+
+    int x0_, y0_, w_, h_;
+    std::vector<double>& acc_;
+};
+
+// ---- Quad regions --------------------------------------------------------------
+
+// The region a quad stands for, as at most two simple loops counted with
+// positive area each: the quad itself when it is simple (convex or not), and
+// its two lobes, split where the edges cross, when it is a bow-tie. Its area
+// is the same for any starting corner and either orientation.
+struct QuadRegion {
+    int loops = 0;
+    int count[2] = {0, 0};
+    Vec2 v[2][4];
+    double area = 0;  // total, positive
+
+    bool empty(double extent) const { return !(area > 1e-12 * extent * extent); }
+};
+
+// Point where segments a-b and c-d cross properly (interiors), if they do.
+inline bool segments_cross(Vec2 a, Vec2 b, Vec2 c, Vec2 d, Vec2& x) {
+    const Vec2 r = b - a, s = d - c;
+    const double den = cross(r, s);
+    if (den == 0) return false;
+    const double t = cross(c - a, s) / den, u = cross(c - a, r) / den;
+    if (!(t > 0 && t < 1 && u > 0 && u < 1)) return false;
+    x = a + r * t;
+    return true;
+}
+
+inline double polygon_area(const Vec2* v, int n) {
+    double a2 = 0;
+    for (int k = 0; k < n; ++k) a2 += cross(v[k], v[(k + 1) % n]);
+    return 0.5 * std::fabs(a2);
+}
+
+inline QuadRegion quad_region(const Quad& q) {
+    QuadRegion r;
+    const Vec2* p = q.p;
+    Vec2 x;
+    if (segments_cross(p[1], p[2], p[3], p[0], x)) {
+        r.loops = 2;
+        r.count[0] = r.count[1] = 3;
+        r.v[0][0] = p[0], r.v[0][1] = p[1], r.v[0][2] = x;
+        r.v[1][0] = x, r.v[1][1] = p[2], r.v[1][2] = p[3];
+    } else if (segments_cross(p[0], p[1], p[2], p[3], x)) {
+        r.loops = 2;
+        r.count[0] = r.count[1] = 3;
+        r.v[0][0] = p[1], r.v[0][1] = p[2], r.v[0][2] = x;
+        r.v[1][0] = x, r.v[1][1] = p[3], r.v[1][2] = p[0];
+    } else {
+        r.loops = 1;
+        r.count[0] = 4;
+        for (int k = 0; k < 4; ++k) r.v[0][k] = p[k];
+    }
+    for (int l = 0; l < r.loops; ++l) r.area += polygon_area(r.v[l], r.count[l]);
+    return r;
+}
+
+// The two corners farthest apart: where a quad has no area, the segment it
+// collapses onto.
+inline void quad_span(const Quad& q, Vec2& a, Vec2& b) {
+    double best = -1;
+    for (int i = 0; i < 4; ++i)
+        for (int k = i + 1; k < 4; ++k) {
+            const Vec2 d = q.p[k] - q.p[i];
+            if (dot(d, d) > best) best = dot(d, d), a = q.p[i], b = q.p[k];
+        }
+}
+
+}  // namespace ffmip

@@ -1,0 +1,353 @@
+// Fast Footprint MIPmapping (Huettner & Strasser 1999) and the variants built
+// on its level and window choice.
+//
+// Per pixel: pick the table shape a x b (a b = M) and the level at which an
+// a x b window holds the snapped footprint (eqs 8-11 plus the fit step), snap
+// the corners, split the snapped quad into two triangles, look their coverage
+// vectors up and filter the window with their sum (eq 13), divided by the sum
+// of the weights so that byte weights carry no bias.
+#include <algorithm>
+#include <climits>
+#include <cmath>
+
+#include "coverage.h"
+#include "filters.h"
+
+namespace ffmip {
+
+struct FFMFilter::Plan {
+    int level = 0;
+    int shape = -1;     // index into shapes_
+    int a = 0, b = 0;   // window texels along u, v
+    int x0 = 0, y0 = 0; // window's lower-left texel in the level
+    int pos[4] = {};    // snap position of each corner (TableSpec numbering)
+    int span[2] = {};   // window texels the snapped corners span, minus one
+};
+
+namespace {
+
+// ceil(log2 x) for x > 1, exactly at powers of two.
+int ceil_log2(double x) {
+    int e;
+    const double m = std::frexp(x, &e);  // x = m 2^e, m in [0.5, 1)
+    return m == 0.5 ? e - 1 : e;
+}
+
+struct Box {
+    double lo_x, lo_y, hi_x, hi_y;
+};
+
+Box bounds(const Quad& q) {
+    Box b{q.p[0].x, q.p[0].y, q.p[0].x, q.p[0].y};
+    for (const Vec2& c : q.p) {
+        b.lo_x = std::min(b.lo_x, c.x), b.hi_x = std::max(b.hi_x, c.x);
+        b.lo_y = std::min(b.lo_y, c.y), b.hi_y = std::max(b.hi_y, c.y);
+    }
+    return b;
+}
+
+// Snaps the corners of q (texel coordinates of one level) for an a x b window
+// anchored at the snapped extent's lower-left; false if they do not fit.
+//  * Midpoint: the mid-point of the texel the corner lies in; floor() sends a
+//    corner on a grid line to the texel to its right and top (the paper's tie
+//    rule), at negative coordinates and across repeat seams alike.
+//  * Integer: the grid corner outward from the quad's centre on each axis, so
+//    the snapped quad contains the original and keeps an interior.
+bool snap(const Quad& q, Snapping snapping, int a, int b, FFMFilter::Plan& p) {
+    int gx[4], gy[4];
+    if (snapping == Snapping::Midpoint) {
+        for (int k = 0; k < 4; ++k) {
+            gx[k] = static_cast<int>(std::floor(q.p[k].x));
+            gy[k] = static_cast<int>(std::floor(q.p[k].y));
+        }
+    } else {
+        const Vec2 c = (q.p[0] + q.p[1] + q.p[2] + q.p[3]) * 0.25;
+        for (int k = 0; k < 4; ++k) {
+            gx[k] = static_cast<int>(q.p[k].x < c.x ? std::floor(q.p[k].x) : std::ceil(q.p[k].x));
+            gy[k] = static_cast<int>(q.p[k].y < c.y ? std::floor(q.p[k].y) : std::ceil(q.p[k].y));
+        }
+    }
+    const int x0 = std::min({gx[0], gx[1], gx[2], gx[3]}), x1 = std::max({gx[0], gx[1], gx[2], gx[3]});
+    const int y0 = std::min({gy[0], gy[1], gy[2], gy[3]}), y1 = std::max({gy[0], gy[1], gy[2], gy[3]});
+    // Positions run 0..a-1 (midpoint) or 0..a (integer) along u.
+    const int extra = snapping == Snapping::Midpoint ? 1 : 0;
+    if (x1 - x0 + extra > a || y1 - y0 + extra > b) return false;
+    const int gw = a + 1 - extra;
+    p.a = a, p.b = b, p.x0 = x0, p.y0 = y0;
+    for (int k = 0; k < 4; ++k) p.pos[k] = (gx[k] - x0) + (gy[k] - y0) * gw;
+    // Grid corners bound texels: n + 1 corner positions span n texels.
+    p.span[0] = std::max(0, x1 - x0 + extra - 1), p.span[1] = std::max(0, y1 - y0 + extra - 1);
+    return true;
+}
+
+// The two triangles of the snapped quad c[0..3] (grid coordinates), as corner
+// indices. A simple non-convex quad splits on its interior diagonal; otherwise
+// the shorter diagonal, and on equal lengths the one holding the smallest
+// position, so the split depends on the corners, not on their labels.
+void split(const int* pos, int gw, int tri[2][3]) {
+    auto x = [&](int k) { return pos[k] % gw; };
+    auto y = [&](int k) { return pos[k] / gw; };
+    auto area2 = [&](int i, int j, int k) {
+        return (x(j) - x(i)) * (y(k) - y(i)) - (x(k) - x(i)) * (y(j) - y(i));
+    };
+    auto same_side = [](int s, int t) { return (s > 0 && t > 0) || (s < 0 && t < 0); };
+    const bool ok02 = same_side(area2(0, 1, 2), area2(0, 2, 3));
+    const bool ok13 = same_side(area2(1, 2, 3), area2(1, 3, 0));
+    bool use02;
+    if (ok02 != ok13) {
+        use02 = ok02;
+    } else {
+        auto len2 = [&](int i, int k) { return (x(k) - x(i)) * (x(k) - x(i)) + (y(k) - y(i)) * (y(k) - y(i)); };
+        const int l02 = len2(0, 2), l13 = len2(1, 3);
+        use02 = l02 != l13 ? l02 < l13 : std::min(pos[0], pos[2]) <= std::min(pos[1], pos[3]);
+    }
+    const int d = use02 ? 0 : 1;
+    tri[0][0] = d, tri[0][1] = d + 1, tri[0][2] = (d + 2) % 4;
+    tri[1][0] = d, tri[1][1] = (d + 2) % 4, tri[1][2] = (d + 3) % 4;
+}
+
+}  // namespace
+
+FFMFilter::FFMFilter(const MipMap& mip, const FilterOptions& opt)
+    : mip_(mip), opt_(opt), shapes_(window_shapes(opt.M)) {}
+
+const WeightTable& FFMFilter::table(int shape) {
+    const WeightTable* t = tables_[shape].load(std::memory_order_acquire);
+    if (!t) {
+        TableSpec spec;
+        spec.M = opt_.M;
+        spec.snapping = opt_.snapping;
+        spec.a = shapes_[shape].first;
+        spec.b = shapes_[shape].second;
+        t = &TableCache::instance().get(spec);
+        tables_[shape].store(t, std::memory_order_release);
+    }
+    return *t;
+}
+
+// ---- Level and window (eqs 8-11, fit step) ---------------------------------------
+
+// Eq 9's rounding, decided: of the shapes the tables provide, the one whose
+// window reaches the finest level; on equal levels the one whose aspect is
+// nearest the bounding box's. With fit, the level then rises until the window
+// holds every snapped corner (a snapped footprint can straddle one texel more
+// than u / 2^level); without it, eq 11's level stands.
+bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
+    const Box box = bounds(q0);
+    // Guard: a footprint with no extent on an axis has the extent of a tiny one.
+    const double du = std::max(box.hi_x - box.lo_x, 1e-9), dv = std::max(box.hi_y - box.lo_y, 1e-9);
+    const int top = mip_.levels() - 1;
+    double best_aspect = 0;
+    best.shape = -1;
+    for (int s = 0; s < static_cast<int>(shapes_.size()); ++s) {
+        const int a = shapes_[s].first, b = shapes_[s].second;
+        const double need = std::max(du / a, dv / b);
+        int l = need > 1 ? std::min(ceil_log2(need), top) : 0;
+        Plan p;
+        if (fit) {
+            for (;; ++l) {
+                if (l > top) break;
+                const Vec2 sc = texel_scale(mip_, l);
+                const Vec2 s0 = texel_scale(mip_, 0);
+                if (snap(q0.scaled(sc.x / s0.x, sc.y / s0.y), opt_.snapping, a, b, p)) break;
+            }
+            if (l > top) continue;
+        } else {
+            p.a = a, p.b = b;
+        }
+        p.level = l;
+        p.shape = s;
+        const double r = (a * dv) / (b * du), aspect = std::max(r, 1 / r);
+        if (best.shape < 0 || l < best.level || (l == best.level && aspect < best_aspect)) {
+            best = p;
+            best_aspect = aspect;
+        }
+    }
+    return best.shape >= 0;
+}
+
+// ---- Filtering with table weights (eq 13) --------------------------------------------
+
+namespace {
+
+template <class W>
+Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M) {
+    const Level& lv = mip.level(p.level);
+    const bool inside = p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height;
+    Sample r;
+    r.level = static_cast<float>(p.level);
+    r.texels = M;
+    r.path = Path::FFM;
+    int first = -1;
+    for (int t = 0; t < M; ++t)
+        if ((w1 ? w1[t] : 0) + (w2 ? w2[t] : 0) > 0) {
+            first = t;
+            break;
+        }
+    auto texel = [&](int t) {
+        const int i = p.x0 + t % p.a, j = p.y0 + t / p.a;
+        return inside ? lv.at(i, j) : mip.texel(p.level, i, j);
+    };
+    if (first < 0) {
+        // The snapped footprint has no area: a box over the texels its corners span.
+        r.path = Path::FFMCollapsed;
+        WeightedMean mean(texel(0));
+        for (int y = 0; y <= p.span[1]; ++y)
+            for (int x = 0; x <= p.span[0]; ++x) mean.add(texel(x + y * p.a), 1.f);
+        r.color = mean.mean();
+        return r;
+    }
+    WeightedMean mean(texel(first));
+    for (int t = first; t < M; ++t) {
+        const float w = static_cast<float>((w1 ? w1[t] : 0) + (w2 ? w2[t] : 0));
+        if (w > 0) mean.add(texel(t), w);
+    }
+    r.color = mean.mean();
+    return r;
+}
+
+}  // namespace
+
+Sample FFMFilter::execute(const Plan& p) {
+    const WeightTable& t = table(p.shape);
+    int tri[2][3];
+    split(p.pos, t.spec.grid_w(), tri);
+    auto corners = [&](int k, int c) { return p.pos[tri[k][c]]; };
+    if (opt_.byte_weights) {
+        const uint8_t* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.byte_weights);
+        const uint8_t* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.byte_weights);
+        return filter_window(mip_, p, w1, w2, opt_.M);
+    }
+    const float* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.weights);
+    const float* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.weights);
+    return filter_window(mip_, p, w1, w2, opt_.M);
+}
+
+namespace {
+
+Quad to_level0(const MipMap& mip, const Quad& uv) {
+    const Vec2 s = texel_scale(mip, 0);
+    return uv.scaled(s.x, s.y);
+}
+
+Sample level_fallback(const MipMap& mip, const Footprint& fp) {
+    Sample r = sample_trilinear(mip, fp);
+    r.path = Path::LevelFallback;
+    return r;
+}
+
+}  // namespace
+
+Sample FFMFilter::fixed(const Footprint& fp) {
+    Plan p;
+    if (!plan(to_level0(mip_, fp.uv), true, p)) return level_fallback(mip_, fp);
+    return execute(p);
+}
+
+// ---- Adaptive policy (section 3) -----------------------------------------------------
+
+Sample FFMFilter::adaptive(const Footprint& fp) {
+    const Vec2 s = texel_scale(mip_, 0);
+    const Vec2 a{fp.r1.x * s.x, fp.r1.y * s.y}, b{fp.r2.x * s.x, fp.r2.y * s.y};
+    const double la = length(a), lb = length(b), q = std::max(la, lb);
+    // Smaller than a level-0 texel: bilinear at level 0.
+    if (!(q > 1)) return sample_bilinear(mip_, fp);
+    // Near-isotropic: trilinear's square q x q is close to the true area.
+    const Quad q0 = to_level0(mip_, fp.uv);
+    const double area = 0.5 * std::fabs(q0.signed_area2());
+    if (q * q <= opt_.isotropy_limit * area) return sample_trilinear(mip_, fp);
+
+    Plan one;
+    if (!plan(q0, true, one)) return level_fallback(mip_, fp);
+    if (opt_.two_windows) {
+        // Two windows (Fig. 6): halves cut across the longer pair of edges, each
+        // filtered with its own M-texel window, when that reaches a finer level.
+        const Vec2* p = q0.p;
+        Quad h[2];
+        if (la > lb || (la == lb && std::min(p[0].x + p[1].x, p[3].x + p[2].x) <= std::min(p[1].x + p[2].x, p[0].x + p[3].x))) {
+            const Vec2 m01 = lerp(p[0], p[1], 0.5), m32 = lerp(p[3], p[2], 0.5);
+            h[0] = {{p[0], m01, m32, p[3]}};
+            h[1] = {{m01, p[1], p[2], m32}};
+        } else {
+            const Vec2 m12 = lerp(p[1], p[2], 0.5), m03 = lerp(p[0], p[3], 0.5);
+            h[0] = {{p[0], p[1], m12, m03}};
+            h[1] = {{m03, m12, p[2], p[3]}};
+        }
+        Plan ph[2];
+        if (plan(h[0], true, ph[0]) && plan(h[1], true, ph[1]) && std::max(ph[0].level, ph[1].level) < one.level) {
+            const Sample s0 = execute(ph[0]), s1 = execute(ph[1]);
+            const double a0 = 0.5 * std::fabs(h[0].signed_area2()), a1 = 0.5 * std::fabs(h[1].signed_area2());
+            const float f = a0 + a1 > 0 ? static_cast<float>(a1 / (a0 + a1)) : 0.5f;
+            Sample r;
+            r.color = lerp(s0.color, s1.color, f);
+            r.level = s0.level + (s1.level - s0.level) * f;
+            r.texels = s0.texels + s1.texels;
+            r.path = Path::FFMTwoWindows;
+            return r;
+        }
+    }
+    return execute(one);
+}
+
+// ---- Exact coverage at FFM's level (beyond the paper) ----------------------------------
+
+Sample FFMFilter::exact(const Footprint& fp) {
+    const Quad q0 = to_level0(mip_, fp.uv);
+    Plan p;
+    if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
+    const Vec2 sl = texel_scale(mip_, p.level), s0 = texel_scale(mip_, 0);
+    const Quad q = q0.scaled(sl.x / s0.x, sl.y / s0.y);
+    const QuadRegion region = quad_region(q);
+    const Box box = bounds(q);
+    if (region.empty(std::max(box.hi_x - box.lo_x, box.hi_y - box.lo_y))) {
+        Vec2 a, b;
+        quad_span(q, a, b);
+        return segment_mean(mip_, p.level, a, b);
+    }
+    const int x0 = static_cast<int>(std::floor(box.lo_x)), y0 = static_cast<int>(std::floor(box.lo_y));
+    const int w = std::max(1, static_cast<int>(std::ceil(box.hi_x)) - x0);
+    const int h = std::max(1, static_cast<int>(std::ceil(box.hi_y)) - y0);
+    // Guard: at the top level a footprint many times the texture's size spans
+    // more cells than a window should; trilinear's top level stands in.
+    if (static_cast<int64_t>(w) * h > 4096) return level_fallback(mip_, fp);
+
+    thread_local std::vector<double> storage;
+    CoverageGrid grid(x0, y0, w, h, storage);
+    for (int l = 0; l < region.loops; ++l) grid.add_polygon(region.v[l], region.count[l]);
+    grid.finish();
+
+    Sample r;
+    r.level = static_cast<float>(p.level);
+    r.path = Path::FFMExact;
+    WeightedMean mean(Color4{});
+    bool anchored = false;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float c = static_cast<float>(grid.coverage(x, y));
+            if (!(c > 0)) continue;
+            const Color4 t = mip_.texel(p.level, x0 + x, y0 + y);
+            if (!anchored) mean = WeightedMean(t), anchored = true;
+            mean.add(t, c);
+            ++r.texels;
+        }
+    r.color = anchored ? mean.mean() : mip_.texel(p.level, x0, y0);
+    return r;
+}
+
+// ---- The paper's border premise -------------------------------------------------------
+
+uint8_t FFMFilter::paper_premise(const Footprint& fp) {
+    Plan p;
+    if (!plan(to_level0(mip_, fp.uv), true, p)) return 2;
+    const WeightTable& t = table(p.shape);
+    int tri[2][3];
+    split(p.pos, t.spec.grid_w(), tri);
+    for (auto& c : tri) {
+        const int i = p.pos[c[0]], j = p.pos[c[1]], k = p.pos[c[2]];
+        if (i == j || j == k || i == k) continue;  // no area: no lookup
+        if (!paper_holds(t.spec, i, j, k)) return 1;
+    }
+    return 0;
+}
+
+}  // namespace ffmip

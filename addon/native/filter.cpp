@@ -1,0 +1,98 @@
+// The batch entry point: prepares each footprint, dispatches on the mode, and
+// spreads the batch over worker threads. Pixels are independent, so the result
+// is bit-identical for any thread count.
+#include "filter.h"
+
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "filters.h"
+
+namespace ffmip {
+
+namespace {
+
+// Runs body(begin, end) over [0, n) in chunks taken by `threads` workers.
+template <class Body>
+void parallel_for(int64_t n, int threads, Body&& body) {
+    constexpr int64_t kChunk = 2048;
+    const int64_t chunks = (n + kChunk - 1) / kChunk;
+    int workers = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    workers = static_cast<int>(std::min<int64_t>(workers, chunks));
+    std::atomic<int64_t> next{0};
+    std::exception_ptr error;
+    std::mutex error_mutex;
+    auto work = [&] {
+        try {
+            for (int64_t c; (c = next.fetch_add(1)) < chunks;) body(c * kChunk, std::min(n, (c + 1) * kChunk));
+        } catch (...) {
+            std::lock_guard<std::mutex> lock(error_mutex);
+            if (!error) error = std::current_exception();
+            next = chunks;  // stop the others early
+        }
+    };
+    if (workers <= 1) {
+        work();
+    } else {
+        std::vector<std::thread> pool;
+        for (int k = 1; k < workers; ++k) pool.emplace_back(work);
+        work();
+        for (auto& t : pool) t.join();
+    }
+    if (error) std::rethrow_exception(error);
+}
+
+Sample filter_one(const MipMap& mip, const Footprint& fp, const FilterOptions& opt, FFMFilter& ffm) {
+    switch (opt.mode) {
+        case Mode::Nearest: return sample_nearest(mip, fp);
+        case Mode::Bilinear: return sample_bilinear(mip, fp);
+        case Mode::Trilinear: return sample_trilinear(mip, fp);
+        case Mode::FootprintAssembly: return sample_footprint_assembly(mip, fp, opt.fa_max_probes);
+        case Mode::FFM: return ffm.fixed(fp);
+        case Mode::FFMAdaptive: return ffm.adaptive(fp);
+        case Mode::FFMExact: return ffm.exact(fp);
+        case Mode::EWA: return sample_ewa(mip, fp, opt.ewa_max_anisotropy);
+        case Mode::Reference: return sample_reference(mip, fp);
+        case Mode::Supersample: return sample_supersample(mip, fp, opt.supersample);
+    }
+    return {};
+}
+
+}  // namespace
+
+void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& opt,
+                  const FilterOutput& out) {
+    FFMFilter ffm(mip, opt);
+    const int C = mip.channels();
+    parallel_for(n, opt.threads, [&](int64_t begin, int64_t end) {
+        for (int64_t k = begin; k < end; ++k) {
+            Footprint fp;
+            Sample s;  // Invalid: colour 0, level 0, no texels
+            if (make_footprint(mip, quads + 8 * k, fp)) s = filter_one(mip, fp, opt, ffm);
+            std::copy_n(s.color.v, C, out.colors + k * C);
+            out.level[k] = s.level;
+            out.texels[k] = s.texels;
+            out.path[k] = static_cast<uint8_t>(s.path);
+        }
+    });
+}
+
+void paper_premise_batch(const MipMap& mip, const double* quads, int64_t n, int M, Snapping snapping,
+                         int threads, uint8_t* result) {
+    FilterOptions opt;
+    opt.M = M;
+    opt.snapping = snapping;
+    FFMFilter ffm(mip, opt);
+    parallel_for(n, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t k = begin; k < end; ++k) {
+            Footprint fp;
+            result[k] = make_footprint(mip, quads + 8 * k, fp) ? ffm.paper_premise(fp) : 2;
+        }
+    });
+}
+
+}  // namespace ffmip

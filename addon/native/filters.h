@@ -1,0 +1,80 @@
+// Per-pixel filters, one family a file; filter.cpp dispatches to them.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+#include "color.h"
+#include "filter.h"
+#include "footprint.h"
+#include "mipmap.h"
+
+namespace ffmip {
+
+// What one filter returns for one pixel.
+struct Sample {
+    Color4 color;
+    float level = 0.f;    // MIP level used, fractional where two are blended
+    int32_t texels = 0;   // texels fetched
+    Path path = Path::Invalid;
+};
+
+// ---- Sampling primitives (filters_basic.cpp) ---------------------------------------
+
+// Bilinear interpolation of level l at a UV point; adds its fetches to texels.
+Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels);
+// Trilinear: bilinear in floor(lambda) and the next level, lerp by the fraction.
+Color4 trilinear_at(const MipMap& mip, double lambda, Vec2 uv, int32_t& texels);
+// Trilinear's level (eqs 4-5): log2 of the longer derivative in level-0 texels,
+// clamped to the pyramid.
+double trilinear_lambda(const MipMap& mip, const Footprint& fp);
+// Texels per UV unit on each axis of level l: (width, height).
+Vec2 texel_scale(const MipMap& mip, int l);
+
+Sample sample_nearest(const MipMap& mip, const Footprint& fp);
+Sample sample_bilinear(const MipMap& mip, const Footprint& fp);
+Sample sample_trilinear(const MipMap& mip, const Footprint& fp);
+
+// ---- Exact integrals (reference.cpp) ------------------------------------------------
+
+// Exact box mean of level 0 over the quad; Degenerate path for zero area.
+Sample sample_reference(const MipMap& mip, const Footprint& fp);
+// Length-weighted mean of level l along segment a-b (texel coordinates of l):
+// the limit of the box mean as a quad flattens onto that segment.
+Sample segment_mean(const MipMap& mip, int l, Vec2 a, Vec2 b);
+Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n);
+
+// ---- Anisotropic baselines (footprint_assembly.cpp, ewa.cpp) ------------------------
+
+Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max_probes);
+Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy);
+
+// ---- Fast Footprint MIPmapping (ffm.cpp) ---------------------------------------------
+
+// Holds the tables one batch uses, resolved from the process-wide cache the
+// first time a pixel needs each shape; shared by the batch's threads.
+class FFMFilter {
+  public:
+    FFMFilter(const MipMap& mip, const FilterOptions& opt);
+
+    Sample fixed(const Footprint& fp);
+    Sample adaptive(const Footprint& fp);
+    Sample exact(const Footprint& fp);
+    // 0: the paper's structure holds both triangles, 1: it misses one, 2: no
+    // table lookup (the window fits at no level).
+    uint8_t paper_premise(const Footprint& fp);
+
+    struct Plan;  // level, window and snapped corners of one footprint
+
+  private:
+    bool plan(const Quad& q0, bool fit, Plan& p) const;
+    Sample execute(const Plan& p);
+    const WeightTable& table(int shape);
+
+    const MipMap& mip_;
+    const FilterOptions& opt_;
+    std::vector<std::pair<int, int>> shapes_;
+    std::atomic<const WeightTable*> tables_[8] = {};
+};
+
+}  // namespace ffmip

@@ -1,0 +1,57 @@
+// Footprint assembly (Schilling, Knittel & Strasser 1996; paper eqs 6-7): the
+// footprint, taken as the parallelogram of its derivative vectors, is covered
+// by N trilinear probes stepped along its longer side.
+#include <algorithm>
+#include <cmath>
+
+#include "filters.h"
+
+namespace ffmip {
+
+namespace {
+
+// The longer derivative vector; on equal lengths a fixed rule (larger |x|,
+// then larger |y|) so that relabelling the corners picks the same axis.
+Vec2 longer_axis(Vec2 a, Vec2 b, Vec2 a_uv, Vec2 b_uv) {
+    const double la = dot(a, a), lb = dot(b, b);
+    if (la != lb) return la > lb ? a_uv : b_uv;
+    if (std::fabs(a.x) != std::fabs(b.x)) return std::fabs(a.x) > std::fabs(b.x) ? a_uv : b_uv;
+    return std::fabs(a.y) >= std::fabs(b.y) ? a_uv : b_uv;
+}
+
+}  // namespace
+
+Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max_probes) {
+    const Vec2 s = texel_scale(mip, 0);
+    const Vec2 a{fp.r1.x * s.x, fp.r1.y * s.y}, b{fp.r2.x * s.x, fp.r2.y * s.y};  // level-0 texels
+    const Vec2 axis_uv = longer_axis(a, b, fp.r1, fp.r2);
+    const double long_len = std::max(length(a), length(b));
+    // Width across the long side: the parallelogram's area over its length.
+    const double width = long_len > 0 ? std::fabs(cross(a, b)) / long_len : 0.0;
+
+    // N: the side ratio rounded to a power of two (in log2), at most max_probes.
+    int probes = 1;
+    if (width > 0 && long_len > width) {
+        const double n = std::exp2(std::round(std::log2(long_len / width)));
+        probes = static_cast<int>(std::min<double>(n, max_probes));
+    } else if (width == 0 && long_len > 1) {
+        probes = max_probes;  // a needle: as many probes as allowed
+    }
+    const double probe = std::max(width, long_len / probes);
+    const double lambda = probe > 1 ? std::min(std::log2(probe), static_cast<double>(mip.levels() - 1)) : 0.0;
+
+    Sample r;
+    r.path = Path::FootprintAssembly;
+    r.level = static_cast<float>(lambda);
+    auto probe_at = [&](int k) {
+        return trilinear_at(mip, lambda, fp.center + axis_uv * ((k + 0.5) / probes - 0.5), r.texels);
+    };
+    const Color4 first = probe_at(0);
+    WeightedMean mean(first);
+    mean.add(first, 1.f);
+    for (int k = 1; k < probes; ++k) mean.add(probe_at(k), 1.f);
+    r.color = mean.mean();
+    return r;
+}
+
+}  // namespace ffmip

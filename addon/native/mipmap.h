@@ -1,0 +1,90 @@
+// The MIPmap pyramid: level 0 is the texture, each next level halves both axes
+// (an axis of one texel stays one texel) down to 1x1.
+//
+// Odd sizes: level l+1 has ceil(n/2) texels on an axis of n, and its texel k
+// covers the same UV interval [k/n', (k+1)/n'] as every texel grid does; its
+// value is the exact area mean of the level-l texels (constant squares) over
+// that interval. So a 3-texel axis reduces with weights (1, 1/2)/1.5 and
+// (1/2, 1)/1.5, the mean of the texture is kept exactly at every level, and a
+// level-l texel still spans W0/Wl level-0 texels (2^l for power-of-two sizes).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "color.h"
+
+namespace ffmip {
+
+enum class Wrap : uint8_t { Repeat, Clamp, Black };
+
+// One axis's wrap rule applied to a texel index. Returns false where the texel
+// lies outside the texture under Black (it then reads as zero in every channel).
+inline bool wrap_index(int& i, int n, Wrap wrap) {
+    if (static_cast<unsigned>(i) < static_cast<unsigned>(n)) return true;
+    switch (wrap) {
+        case Wrap::Repeat:
+            i %= n;
+            if (i < 0) i += n;
+            return true;
+        case Wrap::Clamp:
+            i = i < 0 ? 0 : n - 1;
+            return true;
+        case Wrap::Black:
+            break;
+    }
+    return false;
+}
+
+struct Level {
+    int width = 0, height = 0;
+    std::vector<Color4> texels;  // row-major, row 0 at v = 0
+
+    const Color4& at(int i, int j) const { return texels[static_cast<size_t>(j) * width + i]; }
+};
+
+// Per-row running sums of level 0 in double precision, for the exact reference:
+// sum(row j, column i) = sum of texels (m, j) for m < i, per channel.
+struct RowPrefix {
+    int width = 0, height = 0, channels = 0;
+    std::vector<double> sums;  // [row][0..width][channel]
+
+    const double* at(int i, int j) const {
+        return &sums[(static_cast<size_t>(j) * (width + 1) + i) * channels];
+    }
+};
+
+class MipMap {
+  public:
+    // texels: height x width x channels float32, row 0 at v = 0, channels 1..4.
+    MipMap(const float* texels, int height, int width, int channels, Wrap wrap_u, Wrap wrap_v);
+    MipMap(const MipMap&) = delete;
+    MipMap& operator=(const MipMap&) = delete;
+
+    int levels() const { return static_cast<int>(levels_.size()); }
+    int channels() const { return channels_; }
+    const Level& level(int l) const { return levels_[l]; }
+    Wrap wrap_u() const { return wrap_u_; }
+    Wrap wrap_v() const { return wrap_v_; }
+
+    // Texel (i, j) of level l with the wrap rules applied.
+    Color4 texel(int l, int i, int j) const {
+        const Level& lv = levels_[l];
+        if (!wrap_index(i, lv.width, wrap_u_) || !wrap_index(j, lv.height, wrap_v_)) return {};
+        return lv.at(i, j);
+    }
+
+    // Built on first use (it costs 8 bytes per texel and channel), thread-safe.
+    const RowPrefix& row_prefix() const;
+
+  private:
+    std::vector<Level> levels_;
+    int channels_;
+    Wrap wrap_u_, wrap_v_;
+    mutable std::once_flag prefix_once_;
+    mutable std::unique_ptr<RowPrefix> prefix_;
+};
+
+}  // namespace ffmip

@@ -1,0 +1,131 @@
+// Exact references: the box mean of level 0 over the quad, and supersampling.
+//
+// The box mean integrates the piecewise-constant texture over the quad by
+// Green's theorem: the integral of t over a region is the loop integral of
+// F dv, F(x, y) = integral of t from 0 to x along the row through y. In a
+// cell (i, j), F = R_j(i) + t_ij (x - i) with R_j(i) the row's running sum, so
+// each piece of an edge contributes dy (R_j(i) + t_ij (mean x - i)) exactly.
+// The cost follows the quad's perimeter in texels, not its area.
+#include <algorithm>
+#include <cmath>
+
+#include "coverage.h"
+#include "filters.h"
+
+namespace ffmip {
+
+namespace {
+
+// Running sum R_j(i) of row j for any column i (wrapped row j), per channel:
+// whole periods under repeat, the edge texel continued under clamp, and
+// nothing beyond the texture under black.
+void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) {
+    const int W = rp.width, C = rp.channels;
+    if (i >= 0 && i <= W) {
+        std::copy_n(rp.at(i, j), C, out);
+        return;
+    }
+    const double* total = rp.at(W, j);
+    switch (mip.wrap_u()) {
+        case Wrap::Repeat: {
+            const int q = static_cast<int>(std::floor(static_cast<double>(i) / W));
+            const double* part = rp.at(i - q * W, j);
+            for (int c = 0; c < C; ++c) out[c] = q * total[c] + part[c];
+            return;
+        }
+        case Wrap::Clamp: {
+            const Color4& edge = mip.level(0).at(i < 0 ? 0 : W - 1, j);
+            for (int c = 0; c < C; ++c) out[c] = i < 0 ? i * double(edge.v[c]) : total[c] + (i - W) * double(edge.v[c]);
+            return;
+        }
+        case Wrap::Black:
+            for (int c = 0; c < C; ++c) out[c] = i < 0 ? 0.0 : total[c];
+            return;
+    }
+}
+
+}  // namespace
+
+Sample segment_mean(const MipMap& mip, int l, Vec2 a, Vec2 b) {
+    Sample r;
+    r.level = static_cast<float>(l);
+    r.path = Path::Degenerate;
+    const Color4 first = mip.texel(l, static_cast<int>(std::floor(a.x)), static_cast<int>(std::floor(a.y)));
+    WeightedMean mean(first);
+    walk_segment(a, b, [&](int i, int j, Vec2 p, Vec2 q) {
+        const float len = static_cast<float>(length(q - p));
+        ++r.texels;
+        if (len > 0) mean.add(mip.texel(l, i, j), len);
+    });
+    r.color = mean.weight() > 0 ? mean.mean() : first;
+    return r;
+}
+
+Sample sample_reference(const MipMap& mip, const Footprint& fp) {
+    const Vec2 s = texel_scale(mip, 0);
+    const Quad q = fp.uv.scaled(s.x, s.y);
+    const QuadRegion region = quad_region(q);
+    double lo_x = q.p[0].x, hi_x = lo_x, lo_y = q.p[0].y, hi_y = lo_y;
+    for (const Vec2& c : q.p) {
+        lo_x = std::min(lo_x, c.x), hi_x = std::max(hi_x, c.x);
+        lo_y = std::min(lo_y, c.y), hi_y = std::max(hi_y, c.y);
+    }
+    if (region.empty(std::max(hi_x - lo_x, hi_y - lo_y))) {
+        Vec2 a, b;
+        quad_span(q, a, b);
+        return segment_mean(mip, 0, a, b);
+    }
+
+    const RowPrefix& rp = mip.row_prefix();
+    const int C = rp.channels, H = rp.height;
+    // Running sums are taken relative to the column left of the quad: a per-row
+    // constant integrates to zero around a closed loop, and this keeps the
+    // terms small where the quad is far from column 0.
+    const int i_ref = static_cast<int>(std::floor(lo_x));
+    double integral[4] = {0, 0, 0, 0}, base[4], sum[4];
+    Sample r;
+    r.path = Path::Reference;
+    for (int l = 0; l < region.loops; ++l) {
+        const Vec2* v = region.v[l];
+        const int n = region.count[l];
+        double a2 = 0;
+        for (int k = 0; k < n; ++k) a2 += cross(v[k], v[(k + 1) % n]);
+        const double sign = a2 > 0 ? 1.0 : -1.0;
+        for (int k = 0; k < n; ++k)
+            walk_segment(v[k], v[(k + 1) % n], [&](int i, int j, Vec2 a, Vec2 b) {
+                const double dy = (b.y - a.y) * sign;
+                ++r.texels;
+                if (dy == 0) return;
+                int row = j;
+                if (!wrap_index(row, H, mip.wrap_v())) return;  // black: nothing to integrate
+                row_sum(mip, rp, i, row, sum);
+                row_sum(mip, rp, i_ref, row, base);
+                const Color4 t = mip.texel(0, i, row);
+                const double fx = 0.5 * (a.x + b.x) - i;
+                for (int c = 0; c < C; ++c) integral[c] += dy * (sum[c] - base[c] + t.v[c] * fx);
+            });
+    }
+    for (int c = 0; c < C; ++c) r.color.v[c] = static_cast<float>(integral[c] / region.area);
+    return r;
+}
+
+Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n) {
+    const Vec2* p = fp.uv.p;
+    Sample r;
+    r.path = Path::Supersample;
+    // Stratum centres mapped bilinearly onto the quad: the same point set for any
+    // starting corner or orientation.
+    auto at = [&](int a, int b) {
+        const double s = (a + 0.5) / n, t = (b + 0.5) / n;
+        const Vec2 uv = lerp(lerp(p[0], p[1], s), lerp(p[3], p[2], s), t);
+        return bilinear_at(mip, 0, uv, r.texels);
+    };
+    const Color4 first = at(0, 0);
+    WeightedMean mean(first);
+    for (int b = 0; b < n; ++b)
+        for (int a = 0; a < n; ++a) mean.add(a == 0 && b == 0 ? first : at(a, b), 1.f);
+    r.color = mean.mean();
+    return r;
+}
+
+}  // namespace ffmip

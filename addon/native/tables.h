@@ -1,0 +1,127 @@
+// FFM's weighting tables: for a window of a x b texels (a b = M) and a corner
+// snapping rule, the exact coverage of every triangle whose corners sit on the
+// window's snap positions.
+//
+// Two structures are built from the same coverage values:
+//  * WeightTable, the one filtering uses: complete and indexed by the sorted
+//    corner triple (i < j < k), C(n, 3) vectors of M weights. A triangle's
+//    coverage does not depend on its corners' order, which the paper names as
+//    future work; sorting three indices is three compares.
+//  * PaperStructure, the paper's own layout (section 2.2): three pointer stages,
+//    one per corner, and W holding vectors only for ordered triples whose first
+//    two corners lie on the window's border. It is built for real so that
+//    Table 1 is counted from it, and it misses triangles that real footprints
+//    produce (NOTES.md); paper_premise() reports which.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vec2.h"
+
+namespace ffmip {
+
+enum class Snapping : uint8_t {
+    Midpoint,  // MS: a corner moves to the mid-point of the texel it lies in (a b positions)
+    Integer,   // I: a corner moves to a texel-grid corner, outward from the quad's centre
+};
+
+// The window shapes FFM uses for a given M: every a x b with a b = M, a and b
+// powers of two and at least 2 ("tables with height or width of only one
+// texel make no sense"), both orientations, a along u.
+std::vector<std::pair<int, int>> window_shapes(int M);
+bool valid_M(int M);  // 8, 16, 32, 64
+
+struct TableSpec {
+    int M = 16;
+    Snapping snapping = Snapping::Midpoint;
+    int a = 4, b = 4;  // window in texels along u and v
+
+    int grid_w() const { return snapping == Snapping::Midpoint ? a : a + 1; }
+    int grid_h() const { return snapping == Snapping::Midpoint ? b : b + 1; }
+    int positions() const { return grid_w() * grid_h(); }
+    // Snap position p in window texel units.
+    Vec2 position(int p) const {
+        const int ix = p % grid_w(), iy = p / grid_w();
+        const double off = snapping == Snapping::Midpoint ? 0.5 : 0.0;
+        return {ix + off, iy + off};
+    }
+    bool on_border(int p) const {
+        const int ix = p % grid_w(), iy = p / grid_w();
+        return ix == 0 || iy == 0 || ix == grid_w() - 1 || iy == grid_h() - 1;
+    }
+    int border_positions() const { return 2 * (grid_w() + grid_h()) - 4; }
+};
+
+// Index of the sorted triple i < j < k in the combinatorial number system:
+// C(k, 3) + C(j, 2) + i, dense over [0, C(n, 3)).
+inline int64_t triple_index(int i, int j, int k) {
+    return static_cast<int64_t>(k) * (k - 1) * (k - 2) / 6 + static_cast<int64_t>(j) * (j - 1) / 2 + i;
+}
+
+struct WeightTable {
+    TableSpec spec;
+    int64_t triangles = 0;             // C(n, 3)
+    std::vector<float> weights;        // [triangle][texel], texel = x + y a, fraction covered 0..1
+    std::vector<uint8_t> byte_weights; // the same, round(255 w), as the paper stores them
+
+    // Weight vector (M entries) of the triangle on positions p, q, r; nullptr when
+    // two positions coincide (the triangle has no area).
+    template <class T>
+    const T* lookup(int p, int q, int r, const std::vector<T>& w) const {
+        if (p > q) std::swap(p, q);
+        if (q > r) std::swap(q, r);
+        if (p > q) std::swap(p, q);
+        if (p == q || q == r) return nullptr;
+        return &w[static_cast<size_t>(triple_index(p, q, r)) * spec.M];
+    }
+};
+
+// Computes the table from exact triangle-texel coverage.
+WeightTable build_table(const TableSpec& spec);
+
+struct PaperStructure {
+    std::vector<int32_t> stage1, stage2, stage3;  // pointer stages; -1 where no entry exists
+    std::vector<uint8_t> W;                       // byte weight vectors, M each
+    size_t pointers() const { return stage1.size() + stage2.size() + stage3.size(); }
+};
+
+// The paper's structure, filled from a complete table.
+PaperStructure build_paper_structure(const WeightTable& table);
+
+// Whether the paper's structure holds the triangle p, q, r: some ordering puts
+// two of its corners on the border first (exactly the entries it populates).
+inline bool paper_holds(const TableSpec& spec, int p, int q, int r) {
+    return spec.on_border(p) + spec.on_border(q) + spec.on_border(r) >= 2;
+}
+
+// ---- Process-wide table cache --------------------------------------------------
+
+// Tables are built on first use, kept in memory, and kept on disk in the cache
+// folder (when one is set) under a name keyed by version and parameters. A file
+// is used only if its header matches and its checksum verifies; anything else is
+// rebuilt and rewritten (to a temporary name, then renamed).
+class TableCache {
+  public:
+    static TableCache& instance();
+
+    // The table for spec, built or loaded on first call; thread-safe.
+    const WeightTable& get(const TableSpec& spec);
+
+    void set_directory(const std::string& dir, const std::string& version);
+    void clear_memory();
+
+    struct Stats {
+        int built = 0, loaded = 0, rejected = 0, written = 0;
+    };
+    Stats stats() const;
+
+  private:
+    TableCache() = default;
+    struct Impl;
+    Impl& impl();
+};
+
+}  // namespace ffmip

@@ -1,0 +1,49 @@
+// Small 2-D value types for texture-space geometry.
+//
+// All footprint geometry is carried in double precision: UV coordinates far from
+// the origin (u = 1e4 under repeat wrap) would lose whole texels in float.
+#pragma once
+
+#include <cmath>
+
+namespace ffmip {
+
+struct Vec2 {
+    double x = 0.0, y = 0.0;
+
+    Vec2() = default;
+    constexpr Vec2(double x_, double y_) : x(x_), y(y_) {}
+
+    Vec2 operator+(Vec2 o) const { return {x + o.x, y + o.y}; }
+    Vec2 operator-(Vec2 o) const { return {x - o.x, y - o.y}; }
+    Vec2 operator*(double s) const { return {x * s, y * s}; }
+    bool operator==(Vec2 o) const { return x == o.x && y == o.y; }
+};
+
+inline double dot(Vec2 a, Vec2 b) { return a.x * b.x + a.y * b.y; }
+inline double cross(Vec2 a, Vec2 b) { return a.x * b.y - a.y * b.x; }
+inline double length(Vec2 a) { return std::sqrt(dot(a, a)); }
+inline Vec2 lerp(Vec2 a, Vec2 b, double t) { return a + (b - a) * t; }
+
+// A pixel footprint: four texture-space corners in order around the pixel,
+// either orientation, any starting corner.
+struct Quad {
+    Vec2 p[4];
+
+    bool finite() const {
+        for (const Vec2& c : p)
+            if (!std::isfinite(c.x) || !std::isfinite(c.y)) return false;
+        return true;
+    }
+    // Twice the signed (shoelace) area; positive for counter-clockwise corners.
+    double signed_area2() const {
+        return cross(p[0], p[1]) + cross(p[1], p[2]) + cross(p[2], p[3]) + cross(p[3], p[0]);
+    }
+    Quad scaled(double sx, double sy) const {
+        Quad q;
+        for (int k = 0; k < 4; ++k) q.p[k] = {p[k].x * sx, p[k].y * sy};
+        return q;
+    }
+};
+
+}  // namespace ffmip
