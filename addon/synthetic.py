@@ -97,7 +97,7 @@ def plane_view(
     d = forward + xs[None, :, None] * right + ys[:, None, None] * up  # (H+1, W+1, 3) corner rays
     dz = d[..., 2]
     hit = dz < -1e-9
-    s = np.where(hit, camera_height / np.where(hit, -dz, 1.0), np.inf)
+    s = np.where(hit, camera_height / np.where(hit, -dz, 1.0), 0.0)
     px, py = s * d[..., 0], s * d[..., 1]
     hit &= np.hypot(px, py) < max_distance
     uv = np.stack([px / tile + 0.5, py / tile], -1)

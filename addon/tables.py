@@ -193,3 +193,18 @@ def write(out_dir: Path, check: bool = False) -> list[str]:
             if not check:
                 path.write_text(text)
     return stale
+
+
+def add_command(subparsers) -> None:
+    """Registers ``python -m ffmip tables [--out DIR] [--check]``."""
+    p = subparsers.add_parser("tables", help="regenerate tables/TABLE1.md and tables/checksums.json")
+    p.add_argument("--out", default="tables", help="the repository's tables/ folder (default: ./tables)")
+    p.add_argument("--check", action="store_true", help="only report stale files; exit 1 if any")
+    p.set_defaults(func=_run_command)
+
+
+def _run_command(args) -> int:
+    stale = write(Path(args.out), check=args.check)
+    for name in stale:
+        print(f"{'stale' if args.check else 'wrote'}: {Path(args.out) / name}")
+    return 1 if (args.check and stale) else 0

@@ -1,0 +1,25 @@
+"""Command line: ``python -m ffmip <command>``.
+
+Each command lives in the module that does the work and contributes an
+``add_command(subparsers)`` function that registers its parser and sets
+``func`` on it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import tables
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m ffmip", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    tables.add_command(sub)
+    args = parser.parse_args(argv)
+    return args.func(args) or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
