@@ -1,0 +1,438 @@
+"""Small, slow, independent numpy/Python re-implementations of what the native
+core computes, written from the documented rules (addon/api.py and the
+headers under addon/native/), for the unit tests to compare against.
+
+Nothing here imports the core's code paths: polygons are clipped per texel
+(Sutherland-Hodgman) instead of the core's signed-area accumulation, MIP
+levels are reduced by an explicit overlap matrix, and FFM is re-derived from
+the level/snap/split/normalise rules.
+
+Conventions (as the API): UV (u right, v up); level-l texel coordinates are
+x = u * width_l, y = v * height_l; texel (i, j) is the square [i, i+1] x [j, j+1];
+arrays are [row j, column i, channel].
+"""
+
+from __future__ import annotations
+
+import math
+from math import comb, floor
+
+import numpy as np
+
+# ---- Wrap and texel fetch ---------------------------------------------------------
+
+
+def wrap_index(i: int, n: int, wrap: str):
+    """Index after the wrap rule, or None (black, outside)."""
+    if 0 <= i < n:
+        return i
+    if wrap == "repeat":
+        return i % n
+    if wrap == "clamp":
+        return 0 if i < 0 else n - 1
+    return None
+
+
+def texel(level: np.ndarray, i: int, j: int, wrap_u: str, wrap_v: str) -> np.ndarray:
+    h, w = level.shape[:2]
+    ii, jj = wrap_index(i, w, wrap_u), wrap_index(j, h, wrap_v)
+    if ii is None or jj is None:
+        return np.zeros(level.shape[2])
+    return level[jj, ii].astype(np.float64)
+
+
+# ---- Polygon clipping ---------------------------------------------------------------
+
+
+def _clip(poly, axis: int, value: float, keep_greater: bool):
+    out = []
+    n = len(poly)
+    for k in range(n):
+        cur, prev = poly[k], poly[k - 1]
+        cin = cur[axis] >= value if keep_greater else cur[axis] <= value
+        pin = prev[axis] >= value if keep_greater else prev[axis] <= value
+        if cin != pin:
+            t = (value - prev[axis]) / (cur[axis] - prev[axis])
+            x = [prev[0] + t * (cur[0] - prev[0]), prev[1] + t * (cur[1] - prev[1])]
+            x[axis] = value
+            out.append((x[0], x[1]))
+        if cin:
+            out.append((cur[0], cur[1]))
+    return out
+
+
+def polygon_area(poly) -> float:
+    n = len(poly)
+    if n < 3:
+        return 0.0
+    s = 0.0
+    for k in range(n):
+        x0, y0 = poly[k]
+        x1, y1 = poly[(k + 1) % n]
+        s += x0 * y1 - x1 * y0
+    return abs(0.5 * s)
+
+
+def coverage(poly, x0: int, y0: int, w: int, h: int) -> np.ndarray:
+    """(h, w) areas of poly inside each unit cell (x0 + c, y0 + r), by clipping."""
+    out = np.zeros((h, w))
+    poly = [(float(x), float(y)) for x, y in poly]
+    for r in range(h):
+        y = y0 + r
+        strip = _clip(_clip(poly, 1, y, True), 1, y + 1, False)
+        if len(strip) < 3:
+            continue
+        for c in range(w):
+            x = x0 + c
+            cell = _clip(_clip(strip, 0, x, True), 0, x + 1, False)
+            out[r, c] = polygon_area(cell)
+    return out
+
+
+def _segments_cross(a, b, c, d):
+    r = (b[0] - a[0], b[1] - a[1])
+    s = (d[0] - c[0], d[1] - c[1])
+    den = r[0] * s[1] - r[1] * s[0]
+    if den == 0:
+        return None
+    ca = (c[0] - a[0], c[1] - a[1])
+    t = (ca[0] * s[1] - ca[1] * s[0]) / den
+    u = (ca[0] * r[1] - ca[1] * r[0]) / den
+    if not (0 < t < 1 and 0 < u < 1):
+        return None
+    return (a[0] + r[0] * t, a[1] + r[1] * t)
+
+
+def quad_lobes(q):
+    """The region a quad stands for (coverage.h's documented rule): the quad
+    when simple, else its two lobes split where the edges cross."""
+    p = [tuple(map(float, c)) for c in q]
+    x = _segments_cross(p[1], p[2], p[3], p[0])
+    if x is not None:
+        return [[p[0], p[1], x], [x, p[2], p[3]]]
+    x = _segments_cross(p[0], p[1], p[2], p[3])
+    if x is not None:
+        return [[p[1], p[2], x], [x, p[3], p[0]]]
+    return [p]
+
+
+# ---- Exact box mean (what mode "reference" should return) ----------------------------
+
+
+def box_mean(level: np.ndarray, quad_uv, wrap_u="repeat", wrap_v="repeat") -> np.ndarray:
+    """Area-weighted mean of the level's texels (constant squares) over the quad,
+    by per-texel polygon clipping. Zero values outside the texture under black,
+    with the outside area still in the denominator."""
+    h, w = level.shape[:2]
+    q = np.asarray(quad_uv, np.float64) * [w, h]
+    acc = np.zeros(level.shape[2])
+    total = 0.0
+    for lobe in quad_lobes(q):
+        xs = [c[0] for c in lobe]
+        ys = [c[1] for c in lobe]
+        x0, y0 = floor(min(xs)), floor(min(ys))
+        cw, ch = max(1, math.ceil(max(xs)) - x0), max(1, math.ceil(max(ys)) - y0)
+        cov = coverage(lobe, x0, y0, cw, ch)
+        total += polygon_area(lobe)
+        for r, c in zip(*np.nonzero(cov)):
+            acc += cov[r, c] * texel(level, x0 + c, y0 + r, wrap_u, wrap_v)
+    return acc / total
+
+
+# ---- Footprint geometry (footprint.h) ------------------------------------------------
+
+
+def cross(a, b) -> float:
+    return a[0] * b[1] - a[1] * b[0]
+
+
+def footprint_center(q) -> np.ndarray:
+    """Where the diagonals cross, if they cross inside both; else the corner mean."""
+    p = np.asarray(q, np.float64)
+    d1, d2 = p[2] - p[0], p[3] - p[1]
+    den = cross(d1, d2)
+    c = (p[0] + p[1] + p[2] + p[3]) * 0.25
+    if den != 0:
+        t = cross(p[1] - p[0], d2) / den
+        s = cross(p[1] - p[0], d1) / den
+        if 0 < t < 1 and 0 < s < 1:
+            c = p[0] + d1 * t
+    return c
+
+
+def derivatives(q):
+    p = np.asarray(q, np.float64)
+    r1 = ((p[1] - p[0]) + (p[2] - p[3])) * 0.5
+    r2 = ((p[3] - p[0]) + (p[2] - p[1])) * 0.5
+    return r1, r2
+
+
+# ---- Bilinear, trilinear, nearest, supersample ---------------------------------------
+
+
+def bilinear(level: np.ndarray, uv, wrap_u="repeat", wrap_v="repeat") -> np.ndarray:
+    h, w = level.shape[:2]
+    x, y = uv[0] * w - 0.5, uv[1] * h - 0.5
+    i, j = floor(x), floor(y)
+    tx, ty = x - i, y - j
+    t = lambda a, b: texel(level, a, b, wrap_u, wrap_v)  # noqa: E731
+    bottom = t(i, j) * (1 - tx) + t(i + 1, j) * tx
+    top = t(i, j + 1) * (1 - tx) + t(i + 1, j + 1) * tx
+    return bottom * (1 - ty) + top * ty
+
+
+def trilinear_lambda(levels, q) -> float:
+    h0, w0 = levels[0].shape[:2]
+    r1, r2 = derivatives(q)
+    qq = max(math.hypot(r1[0] * w0, r1[1] * h0), math.hypot(r2[0] * w0, r2[1] * h0))
+    if not qq > 1:
+        return 0.0
+    return min(math.log2(qq), len(levels) - 1)
+
+
+def trilinear(levels, q, wrap_u="repeat", wrap_v="repeat"):
+    """(colour, lambda) of paper eqs 4-5 at the footprint's centre."""
+    lam = trilinear_lambda(levels, q)
+    c = footprint_center(q)
+    l = floor(lam)
+    f = lam - l
+    fine = bilinear(levels[l], c, wrap_u, wrap_v)
+    if f == 0 or l + 1 >= len(levels):
+        return fine, lam
+    return fine * (1 - f) + bilinear(levels[l + 1], c, wrap_u, wrap_v) * f, lam
+
+
+def nearest(level, q, wrap_u="repeat", wrap_v="repeat"):
+    h, w = level.shape[:2]
+    c = footprint_center(q)
+    return texel(level, floor(c[0] * w), floor(c[1] * h), wrap_u, wrap_v)
+
+
+def supersample(level, q, n: int, wrap_u="repeat", wrap_v="repeat"):
+    p = np.asarray(q, np.float64)
+    acc = 0.0
+    for b in range(n):
+        for a in range(n):
+            s, t = (a + 0.5) / n, (b + 0.5) / n
+            lo = p[0] + (p[1] - p[0]) * s
+            hi = p[3] + (p[2] - p[3]) * s
+            acc = acc + bilinear(level, lo + (hi - lo) * t, wrap_u, wrap_v)
+    return acc / (n * n)
+
+
+# ---- MIP levels (mipmap.h's odd-size rule) --------------------------------------------
+
+
+def reduction_matrix(n: int) -> np.ndarray:
+    """(m, n), m = ceil(n / 2): output texel k covers [k n/m, (k+1) n/m] of the
+    source axis; weights are the exact overlaps, normalised."""
+    m = max(1, (n + 1) // 2)
+    scale = n / m
+    W = np.zeros((m, n))
+    for k in range(m):
+        lo, hi = k * scale, (k + 1) * scale
+        for s in range(n):
+            W[k, s] = max(0.0, min(s + 1, hi) - max(s, lo)) / scale
+    return W
+
+
+def mip_levels(tex: np.ndarray) -> list[np.ndarray]:
+    levels = [np.asarray(tex, np.float64)]
+    while levels[-1].shape[0] > 1 or levels[-1].shape[1] > 1:
+        cur = levels[-1]
+        Wu = reduction_matrix(cur.shape[1])
+        Wv = reduction_matrix(cur.shape[0])
+        levels.append(np.einsum("ki,jic->jkc", Wu, np.einsum("lj,jic->lic", Wv, cur)))
+    return levels
+
+
+# ---- Tables (tables.h) ---------------------------------------------------------------
+
+
+def window_shapes(M: int):
+    return [(a, M // a) for a in (2, 4, 8, 16, 32) if a <= M // 2 and M // a >= 2]
+
+
+def grid_size(snapping: str, a: int, b: int):
+    return (a, b) if snapping == "midpoint" else (a + 1, b + 1)
+
+
+def position(snapping: str, a: int, b: int, p: int):
+    gw, _ = grid_size(snapping, a, b)
+    off = 0.5 if snapping == "midpoint" else 0.0
+    return (p % gw + off, p // gw + off)
+
+
+def triple_index(i: int, j: int, k: int) -> int:
+    return comb(k, 3) + comb(j, 2) + i
+
+
+def triangle_weights(snapping: str, a: int, b: int, i: int, j: int, k: int) -> np.ndarray:
+    """M coverage fractions (texel x + y a) of the triangle on positions i, j, k."""
+    tri = [position(snapping, a, b, p) for p in (i, j, k)]
+    return coverage(tri, 0, 0, a, b).reshape(-1)
+
+
+def byte_weight(w):
+    """round(255 w), halves up (as the paper's bytes)."""
+    return np.floor(255.0 * np.asarray(w, np.float64) + 0.5).astype(np.int64)
+
+
+# ---- FFM, re-derived from the documented rules (ffm.cpp) -------------------------------
+
+
+def ceil_log2(x: float) -> int:
+    m, e = math.frexp(x)
+    return e - 1 if m == 0.5 else e
+
+
+def period_shift(q, wrap_u: str, wrap_v: str) -> np.ndarray:
+    p = np.asarray(q, np.float64).copy()
+    mean = (p[0] + p[1] + p[2] + p[3]) * 0.25
+    if wrap_u == "repeat":
+        p[:, 0] -= floor(mean[0])
+    if wrap_v == "repeat":
+        p[:, 1] -= floor(mean[1])
+    return p
+
+
+def snap(qt, snapping: str, a: int, b: int, tie: str = "right_top"):
+    """Snapped grid indices (gx, gy) of the corners of qt (level texel coords), the
+    window's lower-left (x0, y0) and whether they fit an a x b window.
+    tie: the midpoint rule for a corner on a grid line, "right_top" (documented)
+    or "left_bottom" (the alternative, to show a test can tell them apart)."""
+    if snapping == "midpoint":
+        if tie == "right_top":
+            gx = [floor(x) for x, _ in qt]
+            gy = [floor(y) for _, y in qt]
+        else:
+            gx = [math.ceil(x) - 1 for x, _ in qt]
+            gy = [math.ceil(y) - 1 for _, y in qt]
+        extra = 1
+    else:
+        c = (qt[0] + qt[1] + qt[2] + qt[3]) * 0.25
+        gx = [floor(x) if x < c[0] else math.ceil(x) for x, _ in qt]
+        gy = [floor(y) if y < c[1] else math.ceil(y) for _, y in qt]
+        extra = 0
+    x0, x1, y0, y1 = min(gx), max(gx), min(gy), max(gy)
+    fits = x1 - x0 + extra <= a and y1 - y0 + extra <= b
+    span = (max(0, x1 - x0 + extra - 1), max(0, y1 - y0 + extra - 1))
+    return gx, gy, x0, y0, fits, span
+
+
+def plan(levels, q0, M: int, snapping: str, fit: bool, tie: str = "right_top"):
+    """FFM's level and shape for the quad q0 (level-0 texel coordinates): of the
+    shapes, the finest level whose window holds the snapped corners (fit), ties
+    to the aspect nearest the bounding box's, then the first shape. None if no
+    shape fits at any level."""
+    h0, w0 = levels[0].shape[:2]
+    top = len(levels) - 1
+    du = max(q0[:, 0].max() - q0[:, 0].min(), 1e-9)
+    dv = max(q0[:, 1].max() - q0[:, 1].min(), 1e-9)
+    best = None
+    for a, b in window_shapes(M):
+        need = max(du / a, dv / b)
+        l = min(ceil_log2(need), top) if need > 1 else 0
+        if fit:
+            while l <= top:
+                hl, wl = levels[l].shape[:2]
+                qt = q0 * [wl / w0, hl / h0]
+                if snap(qt, snapping, a, b, tie)[4]:
+                    break
+                l += 1
+            if l > top:
+                continue
+        r = (a * dv) / (b * du)
+        aspect = max(r, 1 / r)
+        if best is None or l < best[0] or (l == best[0] and aspect < best[1]):
+            best = (l, aspect, a, b)
+    return None if best is None else (best[0], best[2], best[3])
+
+
+def split(gx, gy, pos):
+    """Two triangles (corner indices) of the snapped quad: the interior diagonal
+    of a simple non-convex quad, else the shorter one, ties to the one holding
+    the smallest position."""
+
+    def area2(i, j, k):
+        return (gx[j] - gx[i]) * (gy[k] - gy[i]) - (gx[k] - gx[i]) * (gy[j] - gy[i])
+
+    def same_side(s, t):
+        return (s > 0 and t > 0) or (s < 0 and t < 0)
+
+    ok02 = same_side(area2(0, 1, 2), area2(0, 2, 3))
+    ok13 = same_side(area2(1, 2, 3), area2(1, 3, 0))
+    if ok02 != ok13:
+        use02 = ok02
+    else:
+        l02 = (gx[2] - gx[0]) ** 2 + (gy[2] - gy[0]) ** 2
+        l13 = (gx[3] - gx[1]) ** 2 + (gy[3] - gy[1]) ** 2
+        use02 = l02 < l13 if l02 != l13 else min(pos[0], pos[2]) <= min(pos[1], pos[3])
+    d = 0 if use02 else 1
+    return [(d, d + 1, (d + 2) % 4), (d, (d + 2) % 4, (d + 3) % 4)]
+
+
+def ffm(levels, quad_uv, M=16, snapping="midpoint", weights="float", wrap_u="repeat", wrap_v="repeat",
+        tie="right_top"):
+    """FFM for one footprint: dict(color, level, path, texels, tris) where path is
+    "FFM", "FFM_COLLAPSED" or "LEVEL_FALLBACK" and tris the two triangles'
+    snap-position triples."""
+    q = period_shift(quad_uv, wrap_u, wrap_v)
+    h0, w0 = levels[0].shape[:2]
+    q0 = q * [w0, h0]
+    pl = plan(levels, q0, M, snapping, True, tie)
+    if pl is None:
+        col, lam = trilinear(levels, q, wrap_u, wrap_v)
+        return dict(color=col, level=lam, path="LEVEL_FALLBACK", texels=None, tris=None)
+    l, a, b = pl
+    hl, wl = levels[l].shape[:2]
+    qt = q0 * [wl / w0, hl / h0]
+    gx, gy, x0, y0, _, span = snap(qt, snapping, a, b, tie)
+    gw = grid_size(snapping, a, b)[0]
+    pos = [(gx[k] - x0) + (gy[k] - y0) * gw for k in range(4)]
+    tris = []
+    wsum = np.zeros(M)
+    for tri in split(gx, gy, pos):
+        i, j, k = sorted(pos[c] for c in tri)
+        tris.append((i, j, k))
+        if i == j or j == k:
+            continue
+        w = triangle_weights(snapping, a, b, i, j, k)
+        wsum += byte_weight(w) if weights == "byte" else w
+    fetch = lambda t: texel(levels[l], x0 + t % a, y0 + t // a, wrap_u, wrap_v)  # noqa: E731
+    if not (wsum > 0).any():
+        vals = [fetch(x + y * a) for y in range(span[1] + 1) for x in range(span[0] + 1)]
+        return dict(color=np.mean(vals, axis=0), level=l, path="FFM_COLLAPSED", texels=M, tris=tris)
+    col = sum(wsum[t] * fetch(t) for t in range(M) if wsum[t] > 0) / wsum.sum()
+    return dict(color=col, level=l, path="FFM", texels=M, tris=tris, pos=pos, shape=(a, b))
+
+
+def ffm_exact(levels, quad_uv, M=16, window="eq11", wrap_u="repeat", wrap_v="repeat"):
+    """ffm_exact for a footprint with area: FFM's level (eq 11's for "eq11", the
+    fitted one for "fit"), exact coverage of the unsnapped quad over the cells
+    it touches. Returns (colour, level) or None where the core documents a
+    fallback (no level fits, > 4096 cells)."""
+    q = period_shift(quad_uv, wrap_u, wrap_v)
+    h0, w0 = levels[0].shape[:2]
+    q0 = q * [w0, h0]
+    pl = plan(levels, q0, M, "midpoint", window == "fit")
+    if pl is None:
+        return None
+    l = pl[0]
+    hl, wl = levels[l].shape[:2]
+    qt = q0 * [wl / w0, hl / h0]
+    acc = np.zeros(levels[0].shape[2])
+    total = 0.0
+    x0, y0 = floor(qt[:, 0].min()), floor(qt[:, 1].min())
+    cw = max(1, math.ceil(qt[:, 0].max()) - x0)
+    ch = max(1, math.ceil(qt[:, 1].max()) - y0)
+    if cw * ch > 4096:
+        return None
+    cov = np.zeros((ch, cw))
+    for lobe in quad_lobes(qt):
+        cov += coverage(lobe, x0, y0, cw, ch)
+    cov = np.minimum(cov, 1.0)
+    for r, c in zip(*np.nonzero(cov)):
+        acc += cov[r, c] * texel(levels[l], x0 + c, y0 + r, wrap_u, wrap_v)
+        total += cov[r, c]
+    return acc / total, l

@@ -1,0 +1,335 @@
+"""Each mode against the small numpy re-implementation in reference_impl.py,
+written from the documented rules (not from the core's code)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ffmip
+from ffmip import tables as T
+
+import reference_impl as R
+from helpers import convex_quads, levels_of, mixed_quads, parallelograms, random_texture
+
+WRAPS = ("repeat", "clamp", "black")
+SIZES = [(37, 29), (16, 16), (3, 5), (1, 1)]
+
+
+# ---- MIP levels --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("h,w", [(3, 5), (7, 1), (1, 9), (13, 6), (33, 17), (64, 64), (1, 1)])
+@pytest.mark.parametrize("channels", [1, 3, 4])
+def test_mip_levels_follow_the_odd_size_rule(h, w, channels):
+    tex = random_texture(h, w, channels, seed=h * 100 + w)
+    mip = ffmip.MipMap(tex)
+    ref = R.mip_levels(tex)
+    assert mip.levels == len(ref)
+    for l, want in enumerate(ref):
+        assert mip.level_shape(l) == want.shape[:2]
+        got = mip.level(l)
+        assert got.dtype == np.float32 and got.shape == want.shape
+        np.testing.assert_allclose(got, want, rtol=0, atol=2e-6)
+        # the exact area weights keep the texture's mean at every level
+        np.testing.assert_allclose(got.mean((0, 1)), tex.astype(np.float64).mean((0, 1)), atol=2e-6)
+    assert mip.level_shape(mip.levels - 1) == (1, 1)
+
+
+def test_level_zero_is_the_texture_and_2d_input_is_one_channel():
+    tex = random_texture(5, 7, 1)[:, :, 0]
+    mip = ffmip.MipMap(tex)
+    assert mip.channels == 1
+    assert np.array_equal(mip.level(0)[:, :, 0], tex)
+
+
+# ---- Point, bilinear, trilinear, supersample ------------------------------------------
+
+
+def _batch(h, w, n=150, seed=0):
+    return mixed_quads(n, w, h, seed=seed)
+
+
+@pytest.mark.parametrize("wrap", WRAPS)
+@pytest.mark.parametrize("h,w", SIZES)
+def test_nearest_bilinear_trilinear_match_numpy(wrap, h, w):
+    tex = random_texture(h, w, 3, seed=w)
+    mip = ffmip.MipMap(tex, wrap)
+    levels = levels_of(mip)
+    q = _batch(h, w, seed=h)
+    rn = ffmip.filter(mip, q, mode="nearest")
+    rb = ffmip.filter(mip, q, mode="bilinear")
+    rt = ffmip.filter(mip, q, mode="trilinear")
+    for k in range(len(q)):
+        qk = R.period_shift(q[k], wrap, wrap)
+        c = R.footprint_center(qk)
+        # nearest: skip centres within rounding of a texel boundary
+        x, y = c[0] * w, c[1] * h
+        if min(abs(x - round(x)), abs(y - round(y))) > 1e-9:
+            np.testing.assert_array_equal(rn.colors[k], R.nearest(levels[0], qk, wrap, wrap).astype(np.float32))
+        np.testing.assert_allclose(rb.colors[k], R.bilinear(levels[0], c, wrap, wrap), atol=1e-6)
+        col, lam = R.trilinear(levels, qk, wrap, wrap)
+        np.testing.assert_allclose(rt.colors[k], col, atol=1e-5)
+        assert rt.level[k] == pytest.approx(lam, abs=1e-5)
+    assert (rn.path == int(ffmip.Path.NEAREST)).all()
+    assert (rb.path == int(ffmip.Path.BILINEAR)).all()
+    assert (rt.path == int(ffmip.Path.TRILINEAR)).all()
+
+
+@pytest.mark.parametrize("wrap", WRAPS)
+@pytest.mark.parametrize("n", [1, 3, 8])
+def test_supersample_matches_numpy(wrap, n):
+    h, w = 23, 31
+    tex = random_texture(h, w, 2, seed=3)
+    mip = ffmip.MipMap(tex, wrap)
+    q = _batch(h, w, n=60, seed=5)
+    r = ffmip.filter(mip, q, mode="supersample", supersample=n)
+    for k in range(len(q)):
+        want = R.supersample(mip.level(0), R.period_shift(q[k], wrap, wrap), n, wrap, wrap)
+        np.testing.assert_allclose(r.colors[k], want, atol=2e-6)
+
+
+# ---- Exact box mean -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("wrap", WRAPS)
+@pytest.mark.parametrize("h,w", SIZES)
+def test_reference_matches_polygon_clipping_on_convex_quads(wrap, h, w):
+    tex = random_texture(h, w, 4, seed=h + w)
+    mip = ffmip.MipMap(tex, wrap)
+    q = convex_quads(80, w, h, seed=11, size=(0.2, 12.0), centre=(-0.5, 1.5))
+    r = ffmip.filter(mip, q, mode="reference")
+    assert (r.path == int(ffmip.Path.REFERENCE)).all()
+    for k in range(len(q)):
+        np.testing.assert_allclose(r.colors[k], R.box_mean(mip.level(0), q[k], wrap, wrap), atol=2e-6)
+
+
+def test_reference_matches_polygon_clipping_on_bow_ties():
+    h, w = 19, 21
+    tex = random_texture(h, w, 2, seed=9)
+    mip = ffmip.MipMap(tex)
+    rng = np.random.default_rng(4)
+    c = rng.uniform(0, 1, (40, 1, 2))
+    s = rng.uniform(1, 8, (40, 1, 1)) / [w, h]
+    # a square with corners 2 and 3 swapped crosses itself
+    q = c + np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]]) * s * rng.uniform(0.6, 1.4, (40, 4, 2))
+    r = ffmip.filter(mip, q, mode="reference")
+    for k in range(len(q)):
+        assert len(R.quad_lobes(q[k] * [w, h])) == 2
+        np.testing.assert_allclose(r.colors[k], R.box_mean(mip.level(0), q[k]), atol=2e-6)
+
+
+def _rect(u0, v0, u1, v1):
+    return np.array([[[u0, v0], [u1, v0], [u1, v1], [u0, v1]]], np.float64)
+
+
+# texture 4 x 4, t[j, i] = 10 j + i: hand-computed area means of rectangles
+HAND = [
+    # (u0, v0, u1, v1) in level-0 texels, wrap, expected
+    ((0.5, 1, 2.5, 2), "repeat", (0.5 * 10 + 11 + 0.5 * 12) / 2),  # 11
+    ((0, 0, 4, 4), "repeat", 16.5),  # whole texture: mean of 0..33 grid
+    ((1, 1, 2, 2), "clamp", 11.0),  # exactly one texel
+    ((1.25, 2.5, 1.75, 3.5), "repeat", (21 + 31) / 2),  # half in each of two rows
+    ((-0.5, 0, 0.5, 1), "repeat", (3 + 0) / 2),  # across the u seam
+    ((0, -0.5, 1, 0.5), "repeat", (30 + 0) / 2),  # across the v seam
+    ((-1.5, 2, 0.5, 3), "clamp", 20.0),  # clamp continues the edge texel
+    ((3.5, 0, 5.5, 1), "clamp", 3.0),
+    ((-1, 3, 1, 4), "black", 30 / 2),  # black: zero outside, area still counts
+    ((0, 0, 3, 1), "black", 1.0),
+    ((2, 1, 6, 2), "repeat", (12 + 13 + 10 + 11) / 4),  # a whole period in u
+]
+
+
+@pytest.mark.parametrize("rect,wrap,expected", HAND)
+def test_reference_equals_hand_computation_on_rectangles(rect, wrap, expected):
+    j, i = np.mgrid[0:4, 0:4]
+    tex = (10 * j + i).astype(np.float32)
+    mip = ffmip.MipMap(tex, wrap)
+    u0, v0, u1, v1 = (np.array(rect) / 4.0).tolist()
+    for q in (_rect(u0, v0, u1, v1), _rect(u0, v0, u1, v1)[:, ::-1]):
+        r = ffmip.filter(mip, q, mode="reference")
+        assert r.colors[0, 0] == pytest.approx(expected, abs=1e-5)
+    assert R.box_mean(mip.level(0), _rect(u0, v0, u1, v1)[0], wrap, wrap)[0] == pytest.approx(expected, abs=1e-9)
+
+
+def test_reference_on_a_rectangle_of_a_smooth_texture_integrates_exactly():
+    # t(i, j) = i on a 64-wide texture: the mean over [x0, x1] is the mean of the
+    # cell values weighted by overlap, computed here in closed form.
+    tex = np.tile(np.arange(64, dtype=np.float32)[None, :], (8, 1))
+    mip = ffmip.MipMap(tex, "clamp")
+    x0, x1 = 10.25, 20.75
+    want = sum(max(0, min(c + 1, x1) - max(c, x0)) * c for c in range(64)) / (x1 - x0)
+    r = ffmip.filter(mip, _rect(x0 / 64, 0.1, x1 / 64, 0.7), mode="reference")
+    assert r.colors[0, 0] == pytest.approx(want, abs=1e-4)
+
+
+def test_supersample_converges_to_reference():
+    # smooth enough that bilinear reconstruction and the box texture agree to
+    # ~1e-5 over footprints of 8..40 texels: the sampling error dominates
+    size = 256
+    y, x = np.mgrid[0:size, 0:size] + 0.5
+    tex = (0.5 + 0.25 * np.sin(2 * np.pi * x / size) * np.cos(2 * np.pi * y / size)
+           + 0.2 * np.sin(2 * np.pi * (x + 2 * y) / size))[:, :, None].astype(np.float32)
+    mip = ffmip.MipMap(tex)
+    q = parallelograms(300, size, size, size=(8.0, 40.0), aspect=(1.0, 4.0), seed=3)
+    ref = ffmip.filter(mip, q, mode="reference").colors[:, 0].astype(np.float64)
+    errors = []
+    for n in (1, 2, 4, 8, 16, 32):
+        s = ffmip.filter(mip, q, mode="supersample", supersample=n).colors[:, 0]
+        errors.append(float(np.sqrt(np.mean((s - ref) ** 2))))
+    assert all(e1 < 0.5 * e0 for e0, e1 in zip(errors, errors[1:])), errors
+    assert errors[-1] < 5e-5, errors
+
+
+# ---- FFM -----------------------------------------------------------------------------
+
+
+def _ffm_cases():
+    for M in (8, 16, 32, 64):
+        for snapping in ("midpoint", "integer"):
+            yield M, snapping
+
+
+@pytest.mark.parametrize("M,snapping", list(_ffm_cases()))
+@pytest.mark.parametrize("wrap", ["repeat", "black"])
+def test_ffm_float_weights_match_numpy_reimplementation(M, snapping, wrap):
+    h, w = 64, 48
+    tex = random_texture(h, w, 2, seed=M)
+    mip = ffmip.MipMap(tex, wrap)
+    levels = levels_of(mip)
+    q = mixed_quads(120, w, h, seed=M + len(snapping))
+    r = ffmip.filter(mip, q, mode="ffm", M=M, snapping=snapping, weights="float")
+    mism = []
+    for k in range(len(q)):
+        d = R.ffm(levels, q[k], M, snapping, "float", wrap, wrap)
+        assert ffmip.Path(int(r.path[k])).name == d["path"] or mism.append((k, d["path"], int(r.path[k])))
+        assert r.level[k] == d["level"]
+        if d["texels"] is not None:
+            assert r.texels[k] == d["texels"]
+        if np.abs(r.colors[k] - d["color"]).max() > 1e-5:
+            mism.append((k, "colour", q[k].tolist(), r.colors[k].tolist(), d["color"].tolist()))
+    assert not mism, f"{len(mism)} of {len(q)} differ, first: {mism[0]}"
+
+
+@pytest.mark.parametrize("M,snapping", list(_ffm_cases()))
+def test_ffm_byte_weights_match_numpy_reimplementation(M, snapping):
+    """The level, snap, split and normalisation re-derived; the bytes taken from
+    the core's table (their rounding is tested against clipping separately)."""
+    h, w = 40, 56
+    tex = random_texture(h, w, 3, seed=M + 1)
+    mip = ffmip.MipMap(tex, "repeat")
+    levels = levels_of(mip)
+    q = mixed_quads(120, w, h, seed=M * 3)
+    r = ffmip.filter(mip, q, mode="ffm", M=M, snapping=snapping, weights="byte")
+    cache = {}
+
+    def byte_table(a, b):
+        if (a, b) not in cache:
+            cache[a, b] = T.table_weights(M, snapping, a, b, "byte").astype(np.float64)
+        return cache[a, b]
+
+    for k in range(len(q)):
+        d = R.ffm(levels, q[k], M, snapping, "float", "repeat", "repeat")
+        assert r.level[k] == d["level"]
+        if d["path"] == "LEVEL_FALLBACK":
+            assert int(r.path[k]) == int(ffmip.Path.LEVEL_FALLBACK)
+            continue
+        a, b = d["shape"] if "shape" in d else R.plan(levels, R.period_shift(q[k], "repeat", "repeat") * [w, h], M, snapping, True)[1:]
+        tab = byte_table(a, b)
+        ws = np.zeros(M)
+        for i, j, kk in d["tris"]:
+            if i != j and j != kk:
+                ws += tab[R.triple_index(i, j, kk)]
+        if not (ws > 0).any():
+            assert int(r.path[k]) == int(ffmip.Path.FFM_COLLAPSED)
+            continue
+        assert int(r.path[k]) == int(ffmip.Path.FFM)
+        l = d["level"]
+        qs = R.period_shift(q[k], "repeat", "repeat")
+        hl, wl = levels[l].shape[:2]
+        gx, gy, x0, y0, _, _ = R.snap(qs * [w, h] * [wl / w, hl / h], snapping, a, b)
+        want = sum(ws[t] * R.texel(levels[l], x0 + t % a, y0 + t // a, "repeat", "repeat") for t in range(M)) / ws.sum()
+        np.testing.assert_allclose(r.colors[k], want, atol=1e-5)
+
+
+@pytest.mark.parametrize("window", ["eq11", "fit"])
+@pytest.mark.parametrize("M", [8, 16, 64])
+@pytest.mark.parametrize("wrap", WRAPS)
+def test_ffm_exact_matches_numpy_coverage(window, M, wrap):
+    h, w = 64, 48
+    tex = random_texture(h, w, 2, seed=7)
+    mip = ffmip.MipMap(tex, wrap)
+    levels = levels_of(mip)
+    q = convex_quads(80, w, h, seed=M, size=(0.5, 20.0), centre=(-0.3, 1.3))
+    r = ffmip.filter(mip, q, mode="ffm_exact", M=M, exact_window=window)
+    checked = 0
+    for k in range(len(q)):
+        d = R.ffm_exact(levels, q[k], M, window, wrap, wrap)
+        if d is None:
+            assert int(r.path[k]) == int(ffmip.Path.LEVEL_FALLBACK)
+            continue
+        assert int(r.path[k]) == int(ffmip.Path.FFM_EXACT)
+        assert r.level[k] == d[1]
+        np.testing.assert_allclose(r.colors[k], d[0], atol=2e-6)
+        checked += 1
+    assert checked > len(q) // 2
+
+
+def test_ffm_adaptive_follows_the_documented_policy():
+    h = w = 128
+    tex = random_texture(h, w, 3, seed=1)
+    mip = ffmip.MipMap(tex)
+    q = np.concatenate([
+        parallelograms(100, w, h, size=(0.1, 0.8), aspect=(1, 1.2), seed=1),  # magnified
+        parallelograms(100, w, h, size=(2, 10), aspect=(1, 1.3), seed=2),  # isotropic
+        parallelograms(200, w, h, size=(1, 4), aspect=(6, 16), seed=3),  # distorted
+    ])
+    res = {m: ffmip.filter(mip, q, mode=m) for m in ("bilinear", "trilinear", "ffm_adaptive")}
+    one = ffmip.filter(mip, q, mode="ffm_adaptive", two_windows=False)
+    fixed = ffmip.filter(mip, q, mode="ffm")
+    r = res["ffm_adaptive"]
+    P = ffmip.Path
+    for k in range(len(q)):
+        r1, r2 = R.derivatives(R.period_shift(q[k], "repeat", "repeat"))
+        qq = max(np.hypot(*(r1 * [w, h])), np.hypot(*(r2 * [w, h])))
+        area = R.polygon_area(q[k] * [w, h])
+        path = int(r.path[k])
+        if not qq > 1:
+            assert path == int(P.BILINEAR)
+            assert np.array_equal(r.colors[k], res["bilinear"].colors[k])
+        elif qq * qq <= 2.0 * area * (1 - 1e-9):
+            assert path == int(P.TRILINEAR)
+            assert np.array_equal(r.colors[k], res["trilinear"].colors[k])
+        elif qq * qq > 2.0 * area * (1 + 1e-9):
+            assert path in (int(P.FFM), int(P.FFM_COLLAPSED), int(P.FFM_TWO_WINDOWS), int(P.LEVEL_FALLBACK))
+            if path == int(P.FFM_TWO_WINDOWS):
+                assert r.texels[k] == 32 and r.level[k] < fixed.level[k]
+            else:
+                assert np.array_equal(r.colors[k], fixed.colors[k]) and r.texels[k] <= 16
+            # without two windows it is plain FFM
+            assert np.array_equal(one.colors[k], fixed.colors[k])
+    paths = set(r.path.tolist())
+    assert {int(P.BILINEAR), int(P.TRILINEAR), int(P.FFM)} <= paths
+    assert int(P.FFM_TWO_WINDOWS) in paths
+
+
+def test_paper_premise_matches_border_count_of_the_split():
+    h = w = 64
+    mip = ffmip.MipMap(random_texture(h, w, 1))
+    levels = levels_of(mip)
+    q = mixed_quads(300, w, h, seed=21)
+    for M in (16, 32):
+        got = ffmip.paper_premise(mip, q, M=M)
+        for k in range(len(q)):
+            d = R.ffm(levels, q[k], M, "midpoint", "float")
+            if d["path"] == "LEVEL_FALLBACK":
+                assert got[k] == 2
+                continue
+            a, b = d.get("shape") or R.plan(levels, R.period_shift(q[k], "repeat", "repeat") * [w, h], M, "midpoint", True)[1:]
+            miss = False
+            for tri in d["tris"]:
+                if len(set(tri)) < 3:
+                    continue
+                border = sum(p % a in (0, a - 1) or p // a in (0, b - 1) for p in tri)
+                miss |= border < 2
+            assert got[k] == int(miss), (k, d["tris"], (a, b))
