@@ -1,0 +1,234 @@
+"""Hard cases: degenerate, huge, tiny, seam-crossing and self-intersecting
+footprints, tiny textures, grid-line corners, non-finite input."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import ffmip
+
+import reference_impl as R
+from helpers import ALL_MODES, levels_of, random_texture
+
+P = ffmip.Path
+VALID_PATHS = {int(p) for p in P.__members__.values()}
+
+
+def _uv(q_texels, w, h):
+    return np.asarray(q_texels, np.float64) / [w, h]
+
+
+def hard_quads(w: int, h: int) -> dict[str, np.ndarray]:
+    """Named batches of footprints, UV, for a w x h texture."""
+    rng = np.random.default_rng(0)
+    c = rng.uniform(0, 1, (20, 1, 2))
+    t = np.array([w, h], np.float64)
+    cases = {}
+    cases["point"] = np.repeat(c, 4, axis=1)
+    cases["segment_pairs"] = np.concatenate([np.repeat(c, 2, 1), np.repeat(c + 3 / t, 2, 1)], 1)
+    d = rng.normal(0, 1, (20, 1, 2)) * 5 / t
+    cases["collinear"] = c + d * np.array([0.0, 0.3, 1.0, 0.6])[None, :, None]
+    cases["collinear_reversing"] = c + d * np.array([0.0, 1.0, 0.2, 0.8])[None, :, None]
+    n = np.stack([-d[..., 1], d[..., 0]], -1)
+    cases["needle"] = c + d * np.array([0, 1, 1, 0])[None, :, None] * 8 + n * np.array([0, 0, 1e-7, 1e-7])[None, :, None]
+    cases["needle_huge"] = c + d * np.array([0, 1, 1, 0])[None, :, None] * 400 + n * np.array([0, 0, 1e-4, 1e-4])[None, :, None]
+    sq = np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], np.float64)  # bow-tie order
+    cases["bow_tie"] = c + sq[None] * rng.uniform(0.5, 6, (20, 1, 1)) / t
+    cases["bow_tie_thin"] = c + sq[None] * np.array([6.0, 0.01]) / t
+    box = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
+    cases["larger_than_texture"] = c + box[None] * rng.uniform(1, 6, (20, 1, 1))
+    cases["many_periods_needle"] = c + np.array([[0, 0], [30, 0.01], [30, 0.02], [0, 0.01]])[None]
+    cases["sub_texel"] = c + box[None] * 1e-4 / t
+    cases["sub_texel_tiny"] = c + box[None] * 1e-12
+    cases["seam_u"] = np.array([1.0, 0.5]) + box[None] * rng.uniform(0.3, 3, (20, 1, 1)) / t
+    cases["seam_corner"] = np.array([1.0, 1.0]) + box[None] * rng.uniform(0.3, 3, (20, 1, 1)) / t
+    cases["seam_negative"] = np.array([0.0, 0.0]) + box[None] * rng.uniform(0.3, 3, (20, 1, 1)) / t
+    cases["grid_corners"] = np.round(c * t) / t + box[None] * rng.integers(1, 4, (20, 1, 1)) / t
+    cases["concave"] = c + np.array([[0, 0], [4, 0], [1, 1], [0, 4]])[None] / t
+    cases["far_repeat"] = c + 1e4 + box[None] * 3 / t
+    cases["outside"] = c + np.array([3.0, -2.0]) + box[None] * 3 / t
+    return cases
+
+
+TEXTURES = [(1, 1, 1), (3, 5, 4), (5, 3, 2), (16, 16, 3), (37, 64, 1)]
+
+
+@pytest.mark.parametrize("h,w,ch", TEXTURES)
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "black"])
+def test_hard_case_battery_gives_finite_in_range_results(h, w, ch, wrap):
+    tex = random_texture(h, w, ch, seed=h * w)
+    mip = ffmip.MipMap(tex, wrap)
+    lo = min(float(tex.min()), 0.0) if wrap == "black" else float(tex.min())
+    hi = float(tex.max())
+    cases = hard_quads(w, h)
+    batch = np.concatenate(list(cases.values()))
+    names = list(itertools.chain.from_iterable([k] * len(v) for k, v in cases.items()))
+    configs = [(m, {}) for m in ALL_MODES]
+    configs += [("ffm", dict(M=M, snapping=s, weights=wt)) for M in (8, 64) for s in ("midpoint", "integer")
+                for wt in ("byte", "float")]
+    configs += [("ffm_adaptive", dict(M=M, snapping=s)) for M in (8, 64) for s in ("midpoint", "integer")]
+    configs += [("ffm_exact", dict(M=M, exact_window=x)) for M in (8, 64) for x in ("eq11", "fit")]
+    failures = []
+    for mode, kw in configs:
+        r = ffmip.filter(mip, batch, mode=mode, **kw)
+        assert r.colors.shape == (len(batch), ch) and r.colors.dtype == np.float32
+        for k in range(len(batch)):
+            col = r.colors[k]
+            ok = (np.isfinite(col).all() and np.isfinite(r.level[k]) and r.texels[k] >= 0
+                  and int(r.path[k]) in VALID_PATHS and int(r.path[k]) != int(P.INVALID)
+                  and (col >= lo - 1e-5).all() and (col <= hi + 1e-5).all()
+                  and 0 <= r.level[k] <= mip.levels - 1)
+            if not ok:
+                failures.append((mode, kw, names[k], batch[k].tolist(), col.tolist(), float(r.level[k]),
+                                 int(r.path[k])))
+    assert not failures, f"{len(failures)} bad results, first: {failures[0]}"
+
+
+@pytest.mark.parametrize("mode", ALL_MODES)
+def test_zero_area_footprints_are_handled_as_documented(mode):
+    tex = random_texture(16, 16, 2, seed=1)
+    mip = ffmip.MipMap(tex, "clamp")
+    point = _uv([[5.3, 7.7]] * 4, 16, 16)[None]
+    r = ffmip.filter(mip, point, mode=mode)
+    assert np.isfinite(r.colors).all()
+    if mode == "reference":
+        # the limit of the box mean: the texel under the point
+        assert int(r.path[0]) == int(P.DEGENERATE)
+        np.testing.assert_allclose(r.colors[0], tex[7, 5], atol=1e-6)
+    seg = _uv([[2.5, 3.5], [6.5, 3.5], [6.5, 3.5], [2.5, 3.5]], 16, 16)[None]
+    r = ffmip.filter(mip, seg, mode="reference")
+    # length-weighted mean along row 3, x in [2.5, 6.5]
+    want = (0.5 * tex[3, 2] + tex[3, 3] + tex[3, 4] + tex[3, 5] + 0.5 * tex[3, 6]) / 4
+    np.testing.assert_allclose(r.colors[0], want, atol=1e-6)
+
+
+@pytest.mark.parametrize("mode", ALL_MODES)
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_corners_give_zero_and_invalid(mode, bad):
+    mip = ffmip.MipMap(random_texture(8, 8, 3))
+    good = np.array([[0.2, 0.2], [0.5, 0.2], [0.5, 0.6], [0.2, 0.6]])
+    batch = np.repeat(good[None], 10, axis=0)
+    for k in range(8):
+        batch[k, k // 2, k % 2] = bad
+    batch[8] = bad
+    r = ffmip.filter(mip, batch, mode=mode)
+    alone = ffmip.filter(mip, good[None], mode=mode)
+    for k in range(9):
+        assert int(r.path[k]) == int(P.INVALID)
+        assert (r.colors[k] == 0).all() and r.level[k] == 0 and r.texels[k] == 0
+    assert np.array_equal(r.colors[9], alone.colors[0]) and r.path[9] == alone.path[0]
+
+
+@pytest.mark.parametrize("mode", ["trilinear", "ffm", "reference", "ffm_exact"])
+def test_corners_beyond_the_coordinate_limit_are_invalid(mode):
+    # footprint.h: corners farther than 2^20 from the origin after the period
+    # shift are invalid (texel indices would overflow)
+    mip = ffmip.MipMap(random_texture(8, 8, 1), "clamp")
+    q = np.array([[[0.1, 0.1], [3e6, 0.1], [3e6, 0.5], [0.1, 0.5]]])
+    r = ffmip.filter(mip, q, mode=mode)
+    assert int(r.path[0]) == int(P.INVALID) and r.colors[0, 0] == 0
+
+
+def test_empty_batch_and_leading_dimensions():
+    mip = ffmip.MipMap(random_texture(8, 8, 2))
+    for mode in ALL_MODES:
+        r = ffmip.filter(mip, np.zeros((0, 4, 2)), mode=mode)
+        assert r.colors.shape == (0, 2) and r.path.shape == (0,)
+        q = np.random.default_rng(0).uniform(0, 1, (3, 5, 4, 2))
+        r = ffmip.filter(mip, q, mode=mode)
+        assert r.colors.shape == (3, 5, 2) and r.level.shape == (3, 5) and r.texels.shape == (3, 5)
+        flat = ffmip.filter(mip, q.reshape(-1, 4, 2), mode=mode)
+        assert np.array_equal(flat.colors, r.colors.reshape(-1, 2))
+
+
+def test_float32_quads_equal_the_same_values_in_float64():
+    mip = ffmip.MipMap(random_texture(32, 32, 3))
+    q = np.random.default_rng(1).uniform(0, 1, (500, 4, 2)).astype(np.float32)
+    for mode in ALL_MODES:
+        a = ffmip.filter(mip, q, mode=mode)
+        b = ffmip.filter(mip, q.astype(np.float64), mode=mode)
+        assert np.array_equal(a.colors, b.colors) and np.array_equal(a.path, b.path)
+
+
+# ---- The tie rule: a corner on a grid line snaps right / top ---------------------------
+
+
+def _tie_texture(n=16):
+    j, i = np.mgrid[0:n, 0:n]
+    return (n * j + i).astype(np.float32)  # every texel distinct
+
+
+GRID_QUADS = [
+    # level-0 texel coordinates of a 16 x 16 texture; corners on grid lines
+    [[1, 1], [3, 1], [3, 3], [1, 3]],
+    [[2, 5], [4, 5], [4, 6.5], [2, 6.5]],
+    [[5.5, 2], [7.25, 2], [7.25, 4], [5.5, 4]],
+    [[4, 4], [8, 4], [8, 12], [4, 12]],  # level 1 grid lines
+    [[8, 0], [9.5, 0], [9.5, 2], [8, 2]],  # on the texture's bottom edge
+    [[-2, 1], [0, 1], [0, 3], [-2, 3]],  # negative coordinates / across the seam
+    [[14, 14], [16, 14], [16, 16], [14, 16]],  # top-right corner of the texture
+]
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "clamp"])
+@pytest.mark.parametrize("quad", GRID_QUADS)
+@pytest.mark.parametrize("weights", ["float", "byte"])
+def test_midpoint_tie_rule_right_and_top(wrap, quad, weights):
+    tex = _tie_texture()
+    mip = ffmip.MipMap(tex, wrap)
+    levels = levels_of(mip)
+    q = _uv(quad, 16, 16)
+    r = ffmip.filter(mip, q[None], mode="ffm", M=16, snapping="midpoint", weights=weights)
+    right_top = R.ffm(levels, q, 16, "midpoint", "byte" if weights == "byte" else "float", wrap, wrap)
+    left_bottom = R.ffm(levels, q, 16, "midpoint", "byte" if weights == "byte" else "float", wrap, wrap,
+                        tie="left_bottom")
+    assert r.level[0] == right_top["level"]
+    np.testing.assert_allclose(r.colors[0], right_top["color"], atol=1e-4)
+    # the footprint is one where the rule matters
+    assert np.abs(right_top["color"] - left_bottom["color"]).max() > 0.05
+
+
+def test_nearest_centre_on_a_texel_boundary_takes_the_right_top_texel():
+    tex = _tie_texture()
+    mip = ffmip.MipMap(tex, "clamp")
+    # centre (4, 6) in texels: on a vertical and a horizontal grid line
+    r = ffmip.filter(mip, _uv([[3, 5], [5, 5], [5, 7], [3, 7]], 16, 16)[None], mode="nearest")
+    assert r.colors[0, 0] == tex[6, 4]
+
+
+def test_collapsed_footprint_with_float_weights_is_the_documented_box():
+    """A footprint whose snapped corners lie on one line has no snapped area:
+    Path.FFM_COLLAPSED, the box over the texels its snapped corners span, for
+    byte and float weights alike."""
+    tex = _tie_texture()
+    mip = ffmip.MipMap(tex, "clamp")
+    want = tex[0:8, 0].mean()  # column 0, rows 0..7 (2 x 8 window at level 0)
+    quads = [
+        [[0.3, 0.5], [0.4, 2.5], [0.6, 7.5], [0.5, 1.5]],
+        [[0.3, 0.5], [0.4, 1.5], [0.6, 7.5], [0.5, 6.5]],
+        [[0.3, 0.5], [0.4, 3.5], [0.6, 7.5], [0.5, 5.5]],
+    ]
+    got = []
+    for quad in quads:
+        for weights in ("byte", "float"):
+            r = ffmip.filter(mip, _uv(quad, 16, 16)[None], mode="ffm", M=16, weights=weights)
+            got.append((quad, weights, float(r.colors[0, 0]), ffmip.Path(int(r.path[0])).name))
+    bad = [g for g in got if g[2] != pytest.approx(want, abs=1e-4) or g[3] != "FFM_COLLAPSED"]
+    assert not bad, f"expected {want} via FFM_COLLAPSED; got {bad}"
+
+
+@pytest.mark.parametrize("M", [8, 64])
+@pytest.mark.parametrize("snapping", ["midpoint", "integer"])
+def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
+    tex = random_texture(128, 128, 1, seed=M)
+    mip = ffmip.MipMap(tex)
+    q = np.random.default_rng(M).uniform(0, 1, (2000, 1, 2)) + np.random.default_rng(M + 1).normal(0, 0.03, (2000, 4, 2))
+    r = ffmip.filter(mip, q, mode="ffm", M=M, snapping=snapping)
+    table_paths = np.isin(r.path, [int(P.FFM), int(P.FFM_COLLAPSED)])
+    assert table_paths.mean() > 0.9
+    assert (r.texels[table_paths] == M).all()
+    lf = r.path == int(P.LEVEL_FALLBACK)
+    assert (r.path[~table_paths & ~lf] == 255).sum() == 0
