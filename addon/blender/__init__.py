@@ -1,0 +1,31 @@
+"""The Blender layer: scene -> footprints, bpy images -> textures, the bake,
+the scene builders and the ``ffmip`` command line.
+
+Importing this package does not import bpy; each name below imports its
+module (and bpy) on first use, so ``python -m ffmip`` and the bpy-free core
+keep working where bpy is absent.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_LAZY = {
+    "Footprints": "footprints",
+    "FootprintError": "footprints",
+    "footprints": "footprints",
+    "camera_rays": "footprints",
+    "image_texels": "images",
+    "file_texels": "images",
+    "bake_scene": "bake",
+    "BakeOptions": "bake",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{module}", __name__), name)

@@ -1,0 +1,285 @@
+"""ffmip.blender.footprints against analytic projection, Blender's own
+camera matrix and Cycles' own UV."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import bpy
+
+from ffmip.blender import footprints as fpm
+
+from . import analytic
+
+# (name, camera kwargs, render (w, h, percentage), pixel aspect (x, y))
+CAMERAS = [
+    ("persp_auto", dict(lens=35.0), (40, 30, 100), (1.0, 1.0)),
+    ("persp_vertical_shift", dict(lens=50.0, sensor_fit="VERTICAL", shift=(0.1, -0.05)), (30, 40, 100), (1.0, 1.0)),
+    ("persp_aspect_percent", dict(lens=28.0, shift=(0.0, 0.08)), (64, 40, 50), (2.0, 1.0)),
+    ("persp_portrait_auto", dict(lens=40.0), (24, 40, 100), (1.0, 1.5)),
+    ("ortho_horizontal_shift", dict(ortho_scale=3.0, sensor_fit="HORIZONTAL", shift=(-0.1, 0.05)), (40, 30, 100), (1.0, 1.0)),
+    ("ortho_auto_aspect", dict(ortho_scale=2.5), (30, 36, 100), (1.0, 2.0)),
+]
+
+
+def tilted_scene(scenes, cam_kwargs, render, aspect, *, plane_kwargs=None):
+    scene = bpy.context.scene
+    w, h, pct = render
+    scenes.set_render(scene, w, h, percentage=pct)
+    scene.render.pixel_aspect_x, scene.render.pixel_aspect_y = aspect
+    plane = scenes.grid_plane("plane", 6.0, 5.0, uv_scale=(1.7, 1.3), uv_offset=(-0.2, 0.1), **(plane_kwargs or {}))
+    plane.location = (0.3, -0.2, 0.1)
+    plane.rotation_euler = (0.35, -0.2, 0.4)
+    plane.scale = (1.0, 1.2, 1.0)
+    cam = scenes.add_camera(location=(0.4, -3.2, 2.6), rotation=(math.radians(52), 0.0, math.radians(4)), **cam_kwargs)
+    bpy.context.view_layer.update()
+    return scene, plane, cam
+
+
+@pytest.mark.parametrize("name,cam_kwargs,render,aspect", CAMERAS, ids=[c[0] for c in CAMERAS])
+def test_plane_matches_analytic_projection(scenes, name, cam_kwargs, render, aspect):
+    scene, plane, cam = tilted_scene(scenes, cam_kwargs, render, aspect)
+    fp = fpm.footprints(scene)
+    w, h = render[0] * render[2] // 100, render[1] * render[2] // 100
+    assert fp.quads.shape == (h, w, 4, 2) and fp.mask.shape == (h, w)
+    assert fp.mask.mean() > 0.3, "the plane should fill a good part of the view"
+    truth = analytic.corner_uvs(cam, plane, w, h, *aspect)
+    inside = fp.mask & ~fp.clipped
+    err = np.abs(fp.quads[inside] - truth[inside]).max()
+    assert err < 1e-6, f"{name}: max UV error {err:.3g}"
+    assert (fp.object_index[fp.mask] == 0).all() and (fp.object_index[~fp.mask] == -1).all()
+    assert fp.objects == ("plane",)
+
+
+@pytest.mark.parametrize("name,cam_kwargs,render,aspect", CAMERAS, ids=[c[0] for c in CAMERAS])
+def test_projection_matches_blender_camera_matrix(scenes, name, cam_kwargs, render, aspect):
+    scene, plane, cam = tilted_scene(scenes, cam_kwargs, render, aspect)
+    dg = bpy.context.evaluated_depsgraph_get()
+    rays = fpm.camera_rays(scene)
+    theirs = np.array(cam.calc_matrix_camera(dg, x=rays.width, y=rays.height, scale_x=aspect[0], scale_y=aspect[1]), float)
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(-2, 2, 50), rng.uniform(-2, 2, 50), rng.uniform(-20, -0.5, 50), np.ones(50)])
+    ndc = lambda m: (pts @ m.T)[:, :2] / (pts @ m.T)[:, 3:]
+    assert np.abs(ndc(rays.projection) - ndc(theirs)).max() < 2e-5
+
+
+def test_checkerboard_scene_near_plane_crossing(scenes):
+    """The paper's scene: the ground plane's triangles pass behind the camera
+    and through its near plane."""
+    scene = scenes.checkerboard(size=120, texture=64)
+    fp = fpm.footprints(scene)
+    cam = scene.camera
+    plane = bpy.data.objects["ground"]
+    truth = analytic.corner_uvs(cam, plane, 120, 120)
+    inside = fp.mask & ~fp.clipped
+    assert inside.sum() > 0.4 * fp.mask.size
+    # Relative: far pixels sit 25+ tiles away.
+    err = (np.abs(fp.quads[inside] - truth[inside]) / (1 + np.abs(truth[inside]))).max()
+    assert err < 1e-6
+    # Rows below the horizon see the plane; rows above see nothing.
+    assert fp.mask[0].all() and not fp.mask[-1].any()
+
+
+def test_centre_uv_matches_cycles_render(scenes, tmp_path):
+    """Cycles' own UV (a material whose emission is the UV coordinate,
+    rendered to a float EXR with a point-like pixel filter) at interior
+    pixels agrees with the rasteriser's centre UV."""
+    oiio = pytest.importorskip("OpenImageIO")
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (48, 36, 100), (1.0, 1.0))
+    plane.scale = (0.45, 0.5, 1.0)  # edges in view
+    bpy.context.view_layer.update()
+    plane.data.materials.append(scenes.uv_material())
+    # One sample, no denoiser, the narrowest pixel filter: Cycles then shades
+    # each pixel at its centre (more samples spread over the filter, and the
+    # denoiser blends neighbours).
+    scene.cycles.samples = 1
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.use_denoising = False
+    scene.cycles.filter_width = 0.01
+    scene.cycles.max_bounces = 0
+    scene.render.film_transparent = True
+    im = scene.render.image_settings
+    if "media_type" in im.bl_rna.properties:
+        im.media_type = "IMAGE"
+    im.file_format = "OPEN_EXR"
+    im.color_depth = "32"
+    scene.render.filepath = str(tmp_path / "uv.exr")
+    bpy.ops.render.render(write_still=True)
+    inp = oiio.ImageInput.open(str(tmp_path / "uv.exr"))
+    img = inp.read_image("float")[::-1]  # row 0 at the bottom, as footprints
+    inp.close()
+    fp = fpm.footprints(scene)
+    # Interior: the pixel and its 8 neighbours all see the plane.
+    m = fp.mask
+    core = m.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            core &= np.roll(np.roll(m, dy, 0), dx, 1)
+    core[[0, -1], :] = core[:, [0, -1]] = False
+    assert core.sum() > 100
+    assert np.abs(img[..., 3][core] - 1).max() < 1e-6
+    err = np.abs(img[..., :2][core] - fp.uv[core]).max()
+    assert err < 1e-4, f"max centre UV difference {err:.3g}"
+    # And the mask is Cycles' coverage away from the edges.
+    outside = ~m
+    far = outside.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            far &= np.roll(np.roll(outside, dy, 0), dx, 1)
+    assert far.sum() > 100 and np.abs(img[..., 3][far]).max() < 1e-6
+
+
+def test_subdivided_mesh(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    mod = plane.modifiers.new("subd", "SUBSURF")
+    mod.subdivision_type = "SIMPLE"
+    mod.levels = mod.render_levels = 3
+    fp = fpm.footprints(scene)
+    assert fp.triangles == 2 * 4**3
+    assert len(np.unique(fp.triangle[fp.mask])) > 20
+    truth = analytic.corner_uvs(cam, plane, 40, 30)
+    inside = fp.mask & ~fp.clipped
+    assert np.abs(fp.quads[inside] - truth[inside]).max() < 1e-6
+
+
+def test_curved_subdivision_changes_footprints(scenes):
+    """Catmull-Clark on a bent grid: the evaluated (smoothed) mesh is what is
+    rasterised, not the cage."""
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0), plane_kwargs=dict(nx=4, ny=4))
+    for v in plane.data.vertices:
+        v.co.z = 0.3 * math.sin(2 * v.co.x)
+    plane.data.update()
+    cage = fpm.footprints(scene)
+    mod = plane.modifiers.new("subd", "SUBSURF")
+    mod.levels = mod.render_levels = 2
+    smooth = fpm.footprints(scene)
+    assert smooth.triangles == 16 * 2 * 16 and cage.triangles == 32
+    both = cage.mask & smooth.mask
+    assert np.abs(cage.uv[both] - smooth.uv[both]).max() > 1e-3
+
+
+def test_instanced_mesh(scenes):
+    """Two collection instances of one plane: both count as that plane, each
+    matching its own analytic projection."""
+    scene = bpy.context.scene
+    scenes.set_render(scene, 48, 24)
+    coll = bpy.data.collections.new("tiles")
+    tile = scenes.grid_plane("tile", 1.0, 1.0, scene=scene)
+    scene.collection.objects.unlink(tile)
+    coll.objects.link(tile)
+    placed = []
+    for k, x in enumerate((-0.7, 0.7)):
+        e = bpy.data.objects.new(f"inst{k}", None)
+        e.instance_type = "COLLECTION"
+        e.instance_collection = coll
+        e.location = (x, 0.0, 0.0)
+        e.rotation_euler = (0.0, 0.0, 0.3 * (k + 1))
+        scene.collection.objects.link(e)
+        placed.append(e)
+    cam = scenes.add_camera(location=(0, -2.5, 2.5), rotation=(math.radians(45), 0, 0), lens=30.0)
+    bpy.context.view_layer.update()
+    fp = fpm.footprints(scene, objects=["tile"])
+    assert fp.objects == ("tile",)
+    assert fp.triangles == 4
+    # Which instance each visible pixel sees: triangles 0-1 the first, 2-3 the second.
+    for k, e in enumerate(placed):
+        proxy = scenes.grid_plane(f"proxy{k}", 1.0, 1.0, scene=scene)
+        proxy.matrix_world = e.matrix_world
+        bpy.context.view_layer.update()
+        truth = analytic.corner_uvs(cam, proxy, 48, 24)
+        sel = fp.mask & ~fp.clipped & (fp.triangle // 2 == k)
+        assert sel.sum() > 30
+        assert np.abs(fp.quads[sel] - truth[sel]).max() < 1e-6
+        bpy.data.objects.remove(proxy)
+    assert (fp.object_index[fp.mask] == 0).all()
+
+
+def test_object_selection_and_index(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    other = scenes.grid_plane("other", 1.0, 1.0)
+    other.location = (0.3, -1.0, 1.2)
+    bpy.context.view_layer.update()
+    every = fpm.footprints(scene)
+    assert set(every.objects) == {"plane", "other"}
+    k = every.objects.index("other")
+    assert (every.object_index == k).sum() > 10
+    only = fpm.footprints(scene, objects=[plane])
+    assert only.objects == ("plane",)
+    # "other" hides part of the plane in `every`, but not in `only`.
+    assert only.mask.sum() > (every.object_index == every.objects.index("plane")).sum()
+
+
+def test_image_picks_targets(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    img = scenes.image_from_array("tex", np.ones((4, 4, 4), np.float32))
+    plane.data.materials.append(scenes.textured_material("m", img))
+    scenes.grid_plane("plain", 1.0, 1.0).location = (0, -1, 1.5)
+    bpy.context.view_layer.update()
+    fp = fpm.footprints(scene, image="tex")
+    assert fp.objects == ("plane",)
+    unused = scenes.image_from_array("unused", np.ones((2, 2, 4), np.float32))
+    with pytest.raises(fpm.FootprintError, match="uses image 'unused'"):
+        fpm.footprints(scene, image=unused)
+
+
+def test_empty_view_gives_all_false_mask(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    cam.rotation_euler = (math.radians(150), 0, 0)  # looking up and away
+    bpy.context.view_layer.update()
+    fp = fpm.footprints(scene)
+    assert fp.mask.shape == (30, 40) and not fp.mask.any()
+    assert (fp.object_index == -1).all() and not fp.quads.any()
+
+
+def test_scene_without_meshes(scenes):
+    scene = bpy.context.scene
+    scenes.set_render(scene, 8, 6)
+    scenes.add_camera()
+    fp = fpm.footprints(scene)
+    assert not fp.mask.any() and fp.triangles == 0 and fp.objects == ()
+
+
+def test_refuses_what_is_unsupported(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (16, 12, 100), (1.0, 1.0))
+    with pytest.raises(fpm.FootprintError, match="no UV map 'nope'.*'UVMap'"):
+        fpm.footprints(scene, uv_map="nope")
+    bare = scenes.mesh_object("bare", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], [(0, 1, 2)], [(0, 0)] * 3)
+    bare.data.uv_layers.remove(bare.data.uv_layers[0])
+    with pytest.raises(fpm.FootprintError, match="'bare' has no UV map"):
+        fpm.footprints(scene)
+    with pytest.raises(fpm.FootprintError, match="no object 'ghost'"):
+        fpm.footprints(scene, objects=["ghost"])
+    cam.data.type = "PANO"
+    with pytest.raises(fpm.FootprintError, match="PANO.*perspective and orthographic"):
+        fpm.footprints(scene, objects=["plane"])
+    with pytest.raises(fpm.FootprintError, match="camera must be a camera"):
+        fpm.footprints(scene, camera=plane)
+    scene.camera = None
+    with pytest.raises(fpm.FootprintError, match="no active camera"):
+        fpm.footprints(scene, objects=["plane"])
+
+
+def test_frame_and_animation(scenes):
+    """The camera's animation is evaluated at the scene's current frame."""
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    cam.keyframe_insert("location", frame=1)
+    cam.location.x += 0.5
+    cam.keyframe_insert("location", frame=5)
+    scene.frame_set(1)
+    a = fpm.footprints(scene)
+    scene.frame_set(5)
+    b = fpm.footprints(scene)
+    assert a.frame == 1 and b.frame == 5
+    truth = analytic.corner_uvs(cam, plane, 40, 30)
+    inside = b.mask & ~b.clipped
+    assert np.abs(b.quads[inside] - truth[inside]).max() < 1e-6
+    assert np.abs(a.uv[a.mask & b.mask] - b.uv[a.mask & b.mask]).max() > 0.05
+
+
+def test_threads_give_identical_results(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    a, b = fpm.footprints(scene, threads=1), fpm.footprints(scene, threads=3)
+    assert np.array_equal(a.quads, b.quads) and np.array_equal(a.triangle, b.triangle)
