@@ -20,7 +20,8 @@ pybind11_add_module(_native
   addon/native/footprint_assembly.cpp
   addon/native/ffm.cpp
   addon/native/ewa.cpp
-  addon/native/reference.cpp)
+  addon/native/reference.cpp
+  addon/native/raster.cpp addon/native/raster_bindings.cpp)
 target_link_libraries(_native PRIVATE Threads::Threads)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   # No fused multiply-add contraction: table weights and their checksums must

@@ -14,6 +14,7 @@
 
 namespace py = pybind11;
 using namespace ffmip;
+void register_raster(py::module_& m);  // raster_bindings.cpp
 
 namespace {
 
@@ -127,6 +128,7 @@ py::dict paper_structure(int M, Snapping snapping, int a, int b) {
 
 PYBIND11_MODULE(_native, m) {
     m.doc() = "ffmip native core: MIPmaps, FFM weighting tables and every filter mode";
+    register_raster(m);
 
     py::enum_<Wrap>(m, "Wrap").value("repeat", Wrap::Repeat).value("clamp", Wrap::Clamp).value("black", Wrap::Black);
     py::enum_<Snapping>(m, "Snapping").value("midpoint", Snapping::Midpoint).value("integer", Snapping::Integer);
