@@ -28,6 +28,10 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   # come out the same on every compiler and CPU.
   target_compile_options(_native PRIVATE -O3 -ffp-contract=off -Wall -Wextra)
 endif()
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  # x86-64-v2 (SSE4.2, the floor/round instructions): what Blender 4.2+ needs anyway.
+  target_compile_options(_native PRIVATE -march=x86-64-v2)
+endif()
 
 # The bpy-free package ffmip is the addon/ folder's Python files plus _native.
 install(TARGETS _native DESTINATION ffmip)

@@ -20,6 +20,7 @@ struct FFMFilter::Plan {
     int shape = -1;     // index into shapes_
     int a = 0, b = 0;   // window texels along u, v
     int x0 = 0, y0 = 0; // window's lower-left texel in the level
+    int gx[4] = {}, gy[4] = {};  // snapped corners in window grid coordinates
     int pos[4] = {};    // snap position of each corner (TableSpec numbering)
     int span[2] = {};   // window texels the snapped corners span, minus one
 };
@@ -46,47 +47,69 @@ Box bounds(const Quad& q) {
     return b;
 }
 
-// Snaps the corners of q (texel coordinates of one level) for an a x b window
-// anchored at the snapped extent's lower-left; false if they do not fit.
+// Corners snapped at one level: grid coordinates and their extent.
+struct Snapped {
+    int gx[4], gy[4];
+    int x0, y0;  // lower-left of the extent: the window's anchor
+    int w, h;    // positions spanned minus one
+};
+
+// Snaps the corners of q0 (level-0 texels) at a level whose texels span
+// 1/scale level-0 texels:
 //  * Midpoint: the mid-point of the texel the corner lies in; floor() sends a
 //    corner on a grid line to the texel to its right and top (the paper's tie
 //    rule), at negative coordinates and across repeat seams alike.
 //  * Integer: the grid corner outward from the quad's centre on each axis, so
 //    the snapped quad contains the original and keeps an interior.
-bool snap(const Quad& q, Snapping snapping, int a, int b, FFMFilter::Plan& p) {
-    int gx[4], gy[4];
+Snapped snap(const Quad& q0, Vec2 scale, Snapping snapping) {
+    const Quad q = q0.scaled(scale.x, scale.y);
+    Snapped s;
     if (snapping == Snapping::Midpoint) {
         for (int k = 0; k < 4; ++k) {
-            gx[k] = static_cast<int>(std::floor(q.p[k].x));
-            gy[k] = static_cast<int>(std::floor(q.p[k].y));
+            s.gx[k] = static_cast<int>(std::floor(q.p[k].x));
+            s.gy[k] = static_cast<int>(std::floor(q.p[k].y));
         }
     } else {
         const Vec2 c = (q.p[0] + q.p[1] + q.p[2] + q.p[3]) * 0.25;
         for (int k = 0; k < 4; ++k) {
-            gx[k] = static_cast<int>(q.p[k].x < c.x ? std::floor(q.p[k].x) : std::ceil(q.p[k].x));
-            gy[k] = static_cast<int>(q.p[k].y < c.y ? std::floor(q.p[k].y) : std::ceil(q.p[k].y));
+            s.gx[k] = static_cast<int>(q.p[k].x < c.x ? std::floor(q.p[k].x) : std::ceil(q.p[k].x));
+            s.gy[k] = static_cast<int>(q.p[k].y < c.y ? std::floor(q.p[k].y) : std::ceil(q.p[k].y));
         }
     }
-    const int x0 = std::min({gx[0], gx[1], gx[2], gx[3]}), x1 = std::max({gx[0], gx[1], gx[2], gx[3]});
-    const int y0 = std::min({gy[0], gy[1], gy[2], gy[3]}), y1 = std::max({gy[0], gy[1], gy[2], gy[3]});
-    // Positions run 0..a-1 (midpoint) or 0..a (integer) along u.
+    s.x0 = std::min({s.gx[0], s.gx[1], s.gx[2], s.gx[3]});
+    s.y0 = std::min({s.gy[0], s.gy[1], s.gy[2], s.gy[3]});
+    s.w = std::max({s.gx[0], s.gx[1], s.gx[2], s.gx[3]}) - s.x0;
+    s.h = std::max({s.gy[0], s.gy[1], s.gy[2], s.gy[3]}) - s.y0;
+    return s;
+}
+
+// Whether an a x b window anchored at the extent's lower-left holds every
+// snapped corner: positions run 0..a-1 (midpoint) or 0..a (integer) along u.
+bool fits(const Snapped& s, Snapping snapping, int a, int b) {
     const int extra = snapping == Snapping::Midpoint ? 1 : 0;
-    if (x1 - x0 + extra > a || y1 - y0 + extra > b) return false;
-    const int gw = a + 1 - extra;
-    p.a = a, p.b = b, p.x0 = x0, p.y0 = y0;
-    for (int k = 0; k < 4; ++k) p.pos[k] = (gx[k] - x0) + (gy[k] - y0) * gw;
+    return s.w + extra <= a && s.h + extra <= b;
+}
+
+void place(const Snapped& s, Snapping snapping, FFMFilter::Plan& p) {
+    const int extra = snapping == Snapping::Midpoint ? 1 : 0;
+    const int gw = p.a + 1 - extra;
+    p.x0 = s.x0, p.y0 = s.y0;
+    for (int k = 0; k < 4; ++k) {
+        p.gx[k] = s.gx[k] - s.x0, p.gy[k] = s.gy[k] - s.y0;
+        p.pos[k] = p.gx[k] + p.gy[k] * gw;
+    }
     // Grid corners bound texels: n + 1 corner positions span n texels.
-    p.span[0] = std::max(0, x1 - x0 + extra - 1), p.span[1] = std::max(0, y1 - y0 + extra - 1);
-    return true;
+    p.span[0] = std::max(0, s.w + extra - 1), p.span[1] = std::max(0, s.h + extra - 1);
 }
 
 // The two triangles of the snapped quad c[0..3] (grid coordinates), as corner
 // indices. A simple non-convex quad splits on its interior diagonal; otherwise
 // the shorter diagonal, and on equal lengths the one holding the smallest
 // position, so the split depends on the corners, not on their labels.
-void split(const int* pos, int gw, int tri[2][3]) {
-    auto x = [&](int k) { return pos[k] % gw; };
-    auto y = [&](int k) { return pos[k] / gw; };
+void split(const FFMFilter::Plan& p, int tri[2][3]) {
+    const int* pos = p.pos;
+    auto x = [&](int k) { return p.gx[k]; };
+    auto y = [&](int k) { return p.gy[k]; };
     auto area2 = [&](int i, int j, int k) {
         return (x(j) - x(i)) * (y(k) - y(i)) - (x(k) - x(i)) * (y(j) - y(i));
     };
@@ -109,7 +132,13 @@ void split(const int* pos, int gw, int tri[2][3]) {
 }  // namespace
 
 FFMFilter::FFMFilter(const MipMap& mip, const FilterOptions& opt)
-    : mip_(mip), opt_(opt), shapes_(window_shapes(opt.M)) {}
+    : mip_(mip), opt_(opt), shapes_(window_shapes(opt.M)) {
+    const Vec2 s0 = texel_scale(mip, 0);
+    for (int l = 0; l < mip.levels(); ++l) {
+        const Vec2 sl = texel_scale(mip, l);
+        level_scale_.push_back({sl.x / s0.x, sl.y / s0.y});
+    }
+}
 
 const WeightTable& FFMFilter::table(int shape) {
     const WeightTable* t = tables_[shape].load(std::memory_order_acquire);
@@ -127,43 +156,62 @@ const WeightTable& FFMFilter::table(int shape) {
 
 // ---- Level and window (eqs 8-11, fit step) ---------------------------------------
 
-// Eq 9's rounding, decided: of the shapes the tables provide, the one whose
-// window reaches the finest level; on equal levels the one whose aspect is
-// nearest the bounding box's. With fit, the level then rises until the window
-// holds every snapped corner (a snapped footprint can straddle one texel more
-// than u / 2^level); without it, eq 11's level stands.
+// Eq 9's rounding, decided: of the two table shapes around eq 8's
+// a = sqrt(M f), the one whose window reaches the finer level; on equal
+// levels the one whose aspect is nearer the bounding box's. (The level
+// max(u/a, v/b) is unimodal in log a, so no other shape does better before the
+// fit step.) With fit, the level then rises until the window holds every
+// snapped corner (a snapped footprint can straddle one texel more than
+// u / 2^level); without it, eq 11's level stands.
 bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     const Box box = bounds(q0);
     // Guard: a footprint with no extent on an axis has the extent of a tiny one.
     const double du = std::max(box.hi_x - box.lo_x, 1e-9), dv = std::max(box.hi_y - box.lo_y, 1e-9);
     const int top = mip_.levels() - 1;
-    double best_aspect = 0;
-    best.shape = -1;
-    for (int s = 0; s < static_cast<int>(shapes_.size()); ++s) {
-        const int a = shapes_[s].first, b = shapes_[s].second;
+    const int last = static_cast<int>(shapes_.size()) - 1;
+    // shapes_[i] has a = 2^(i+1); floor(log2(a*) - 1) from the exponent alone.
+    const int e = std::ilogb(opt_.M * du / dv);
+    const int i0 = std::clamp((e >= 0 ? e / 2 : (e - 1) / 2) - 1, 0, last), i1 = std::min(i0 + 1, last);
+
+    // Eq 11's level of each candidate, and its aspect error.
+    int level[2];
+    double aspect[2];
+    for (int k = 0; k < 2; ++k) {
+        const int a = shapes_[i0 + k].first, b = shapes_[i0 + k].second;
         const double need = std::max(du / a, dv / b);
-        int l = need > 1 ? std::min(ceil_log2(need), top) : 0;
-        Plan p;
-        if (fit) {
-            for (;; ++l) {
-                if (l > top) break;
-                const Vec2 sc = texel_scale(mip_, l);
-                const Vec2 s0 = texel_scale(mip_, 0);
-                if (snap(q0.scaled(sc.x / s0.x, sc.y / s0.y), opt_.snapping, a, b, p)) break;
-            }
-            if (l > top) continue;
-        } else {
-            p.a = a, p.b = b;
-        }
-        p.level = l;
-        p.shape = s;
-        const double r = (a * dv) / (b * du), aspect = std::max(r, 1 / r);
-        if (best.shape < 0 || l < best.level || (l == best.level && aspect < best_aspect)) {
-            best = p;
-            best_aspect = aspect;
+        level[k] = need > 1 ? std::min(ceil_log2(need), top) : 0;
+        const double r = (a * dv) / (b * du);
+        aspect[k] = std::max(r, 1 / r);
+    }
+    auto choose = [&](int k, int l) {
+        best.shape = i0 + k;
+        best.a = shapes_[best.shape].first, best.b = shapes_[best.shape].second;
+        best.level = l;
+    };
+    const int n = i1 > i0 ? 2 : 1;
+    if (!fit) {
+        int k = 0;
+        if (n == 2 && (level[1] < level[0] || (level[1] == level[0] && aspect[1] < aspect[0]))) k = 1;
+        choose(k, level[k]);
+        return true;
+    }
+    // The finest level at which a candidate's window holds the snapped corners;
+    // the corners are snapped once per level, whatever the shape.
+    for (int l = std::min(level[0], n == 2 ? level[1] : level[0]); l <= top; ++l) {
+        const Snapped s = snap(q0, level_scale_[l], opt_.snapping);
+        int k = -1;
+        for (int c = 0; c < n; ++c)
+            if (level[c] <= l && fits(s, opt_.snapping, shapes_[i0 + c].first, shapes_[i0 + c].second) &&
+                (k < 0 || aspect[c] < aspect[k]))
+                k = c;
+        if (k >= 0) {
+            choose(k, l);
+            place(s, opt_.snapping, best);
+            return true;
         }
     }
-    return best.shape >= 0;
+    best.shape = -1;
+    return false;
 }
 
 // ---- Filtering with table weights (eq 13) --------------------------------------------
@@ -172,36 +220,37 @@ namespace {
 
 template <class W>
 Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M) {
+    // Eq 13's W1 + W2, once per texel; a triangle with no area has no vector.
+    float w[64];
+    bool any = false;
+    for (int t = 0; t < M; ++t) {
+        w[t] = static_cast<float>((w1 ? w1[t] : 0) + (w2 ? w2[t] : 0));
+        any |= w[t] > 0;
+    }
     const Level& lv = mip.level(p.level);
     const bool inside = p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height;
+    auto texel = [&](int x, int y) {
+        return inside ? lv.at(p.x0 + x, p.y0 + y) : mip.texel(p.level, p.x0 + x, p.y0 + y);
+    };
     Sample r;
     r.level = static_cast<float>(p.level);
     r.texels = M;
     r.path = Path::FFM;
-    int first = -1;
-    for (int t = 0; t < M; ++t)
-        if ((w1 ? w1[t] : 0) + (w2 ? w2[t] : 0) > 0) {
-            first = t;
-            break;
-        }
-    auto texel = [&](int t) {
-        const int i = p.x0 + t % p.a, j = p.y0 + t / p.a;
-        return inside ? lv.at(i, j) : mip.texel(p.level, i, j);
-    };
-    if (first < 0) {
+    if (!any) {
         // The snapped footprint has no area: a box over the texels its corners span.
         r.path = Path::FFMCollapsed;
-        WeightedMean mean(texel(0));
+        WeightedMean mean(texel(0, 0));
         for (int y = 0; y <= p.span[1]; ++y)
-            for (int x = 0; x <= p.span[0]; ++x) mean.add(texel(x + y * p.a), 1.f);
+            for (int x = 0; x <= p.span[0]; ++x) mean.add(texel(x, y), 1.f);
         r.color = mean.mean();
         return r;
     }
-    WeightedMean mean(texel(first));
-    for (int t = first; t < M; ++t) {
-        const float w = static_cast<float>((w1 ? w1[t] : 0) + (w2 ? w2[t] : 0));
-        if (w > 0) mean.add(texel(t), w);
-    }
+    int first = 0;
+    while (!(w[first] > 0)) ++first;
+    WeightedMean mean(texel(first % p.a, first / p.a));
+    for (int y = 0, t = 0; y < p.b; ++y)
+        for (int x = 0; x < p.a; ++x, ++t)
+            if (w[t] > 0) mean.add(texel(x, y), w[t]);
     r.color = mean.mean();
     return r;
 }
@@ -211,7 +260,7 @@ Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, c
 Sample FFMFilter::execute(const Plan& p) {
     const WeightTable& t = table(p.shape);
     int tri[2][3];
-    split(p.pos, t.spec.grid_w(), tri);
+    split(p, tri);
     auto corners = [&](int k, int c) { return p.pos[tri[k][c]]; };
     if (opt_.byte_weights) {
         const uint8_t* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.byte_weights);
@@ -295,8 +344,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     const Quad q0 = to_level0(mip_, fp.uv);
     Plan p;
     if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
-    const Vec2 sl = texel_scale(mip_, p.level), s0 = texel_scale(mip_, 0);
-    const Quad q = q0.scaled(sl.x / s0.x, sl.y / s0.y);
+    const Quad q = q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y);
     const QuadRegion region = quad_region(q);
     const Box box = bounds(q);
     if (region.empty(std::max(box.hi_x - box.lo_x, box.hi_y - box.lo_y))) {
@@ -341,7 +389,7 @@ uint8_t FFMFilter::paper_premise(const Footprint& fp) {
     if (!plan(to_level0(mip_, fp.uv), true, p)) return 2;
     const WeightTable& t = table(p.shape);
     int tri[2][3];
-    split(p.pos, t.spec.grid_w(), tri);
+    split(p, tri);
     for (auto& c : tri) {
         const int i = p.pos[c[0]], j = p.pos[c[1]], k = p.pos[c[2]];
         if (i == j || j == k || i == k) continue;  // no area: no lookup

@@ -46,20 +46,24 @@ void parallel_for(int64_t n, int threads, Body&& body) {
     if (error) std::rethrow_exception(error);
 }
 
-Sample filter_one(const MipMap& mip, const Footprint& fp, const FilterOptions& opt, FFMFilter& ffm) {
-    switch (opt.mode) {
-        case Mode::Nearest: return sample_nearest(mip, fp);
-        case Mode::Bilinear: return sample_bilinear(mip, fp);
-        case Mode::Trilinear: return sample_trilinear(mip, fp);
-        case Mode::FootprintAssembly: return sample_footprint_assembly(mip, fp, opt.fa_max_probes);
-        case Mode::FFM: return ffm.fixed(fp);
-        case Mode::FFMAdaptive: return ffm.adaptive(fp);
-        case Mode::FFMExact: return ffm.exact(fp);
-        case Mode::EWA: return sample_ewa(mip, fp, opt.ewa_max_anisotropy);
-        case Mode::Reference: return sample_reference(mip, fp);
-        case Mode::Supersample: return sample_supersample(mip, fp, opt.supersample);
-    }
-    return {};
+// Runs sample(fp) over the batch: the mode is dispatched once per batch, so
+// each mode's loop is compiled with its filter inlined.
+template <class SampleFn>
+void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
+               SampleFn&& sample) {
+    const int C = mip.channels();
+    parallel_for(n, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t k = begin; k < end; ++k) {
+            Footprint fp;
+            Sample s;  // Invalid: colour 0, level 0, no texels
+            if (make_footprint(mip, quads + 8 * k, fp)) s = sample(fp);
+            float* color = out.colors + k * C;
+            for (int c = 0; c < C; ++c) color[c] = s.color.v[c];
+            out.level[k] = s.level;
+            out.texels[k] = s.texels;
+            out.path[k] = static_cast<uint8_t>(s.path);
+        }
+    });
 }
 
 }  // namespace
@@ -67,18 +71,20 @@ Sample filter_one(const MipMap& mip, const Footprint& fp, const FilterOptions& o
 void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& opt,
                   const FilterOutput& out) {
     FFMFilter ffm(mip, opt);
-    const int C = mip.channels();
-    parallel_for(n, opt.threads, [&](int64_t begin, int64_t end) {
-        for (int64_t k = begin; k < end; ++k) {
-            Footprint fp;
-            Sample s;  // Invalid: colour 0, level 0, no texels
-            if (make_footprint(mip, quads + 8 * k, fp)) s = filter_one(mip, fp, opt, ffm);
-            std::copy_n(s.color.v, C, out.colors + k * C);
-            out.level[k] = s.level;
-            out.texels[k] = s.texels;
-            out.path[k] = static_cast<uint8_t>(s.path);
-        }
-    });
+    auto run = [&](auto&& sample) { run_batch(mip, quads, n, opt.threads, out, sample); };
+    switch (opt.mode) {
+        case Mode::Nearest: return run([&](const Footprint& fp) { return sample_nearest(mip, fp); });
+        case Mode::Bilinear: return run([&](const Footprint& fp) { return sample_bilinear(mip, fp); });
+        case Mode::Trilinear: return run([&](const Footprint& fp) { return sample_trilinear(mip, fp); });
+        case Mode::FootprintAssembly:
+            return run([&](const Footprint& fp) { return sample_footprint_assembly(mip, fp, opt.fa_max_probes); });
+        case Mode::FFM: return run([&](const Footprint& fp) { return ffm.fixed(fp); });
+        case Mode::FFMAdaptive: return run([&](const Footprint& fp) { return ffm.adaptive(fp); });
+        case Mode::FFMExact: return run([&](const Footprint& fp) { return ffm.exact(fp); });
+        case Mode::EWA: return run([&](const Footprint& fp) { return sample_ewa(mip, fp, opt.ewa_max_anisotropy); });
+        case Mode::Reference: return run([&](const Footprint& fp) { return sample_reference(mip, fp); });
+        case Mode::Supersample: return run([&](const Footprint& fp) { return sample_supersample(mip, fp, opt.supersample); });
+    }
 }
 
 void paper_premise_batch(const MipMap& mip, const double* quads, int64_t n, int M, Snapping snapping,

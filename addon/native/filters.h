@@ -3,6 +3,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <vector>
 
 #include "color.h"
 #include "filter.h"
@@ -74,6 +75,7 @@ class FFMFilter {
     const MipMap& mip_;
     const FilterOptions& opt_;
     std::vector<std::pair<int, int>> shapes_;
+    std::vector<Vec2> level_scale_;  // level-l texels per level-0 texel, per axis
     std::atomic<const WeightTable*> tables_[8] = {};
 };
 

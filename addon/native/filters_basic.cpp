@@ -12,24 +12,36 @@ Vec2 texel_scale(const MipMap& mip, int l) {
 }
 
 Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
-    const Vec2 s = texel_scale(mip, l);
+    const Level& lv = mip.level(l);
     // Texel centres sit at half-integers: shift so they land on integers.
-    const double x = uv.x * s.x - 0.5, y = uv.y * s.y - 0.5;
+    const double x = uv.x * lv.width - 0.5, y = uv.y * lv.height - 0.5;
     const double fx = std::floor(x), fy = std::floor(y);
-    const int i = static_cast<int>(fx), j = static_cast<int>(fy);
     const float tx = static_cast<float>(x - fx), ty = static_cast<float>(y - fy);
+    const int i0 = static_cast<int>(fx), j0 = static_cast<int>(fy);
     texels += 4;
-    const Color4 bottom = lerp(mip.texel(l, i, j), mip.texel(l, i + 1, j), tx);
-    const Color4 top = lerp(mip.texel(l, i, j + 1), mip.texel(l, i + 1, j + 1), tx);
+    if (i0 >= 0 && j0 >= 0 && i0 + 1 < lv.width && j0 + 1 < lv.height) {
+        // Inside the level: no wrap to apply.
+        const Color4* row0 = &lv.at(i0, j0);
+        const Color4* row1 = row0 + lv.width;
+        return lerp(lerp(row0[0], row0[1], tx), lerp(row1[0], row1[1], tx), ty);
+    }
+    // Wrap each axis once: two columns and two rows serve all four texels.
+    int i1 = i0 + 1, j1 = j0 + 1, iw = i0, jw = j0;
+    const bool in_i0 = wrap_index(iw, lv.width, mip.wrap_u()), in_i1 = wrap_index(i1, lv.width, mip.wrap_u());
+    const bool in_j0 = wrap_index(jw, lv.height, mip.wrap_v()), in_j1 = wrap_index(j1, lv.height, mip.wrap_v());
+    auto at = [&](bool in_i, int i, bool in_j, int j) { return in_i && in_j ? lv.at(i, j) : Color4{}; };
+    const Color4 bottom = lerp(at(in_i0, iw, in_j0, jw), at(in_i1, i1, in_j0, jw), tx);
+    const Color4 top = lerp(at(in_i0, iw, in_j1, j1), at(in_i1, i1, in_j1, j1), tx);
     return lerp(bottom, top, ty);
 }
 
 double trilinear_lambda(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
-    const double q = std::max(length({fp.r1.x * s.x, fp.r1.y * s.y}), length({fp.r2.x * s.x, fp.r2.y * s.y}));
+    const Vec2 a{fp.r1.x * s.x, fp.r1.y * s.y}, b{fp.r2.x * s.x, fp.r2.y * s.y};
+    const double q2 = std::max(dot(a, a), dot(b, b));  // q^2: log2 q = log2(q^2) / 2, no square root
     // Magnified (q < 1) and zero-size footprints use level 0.
-    if (!(q > 1)) return 0.0;
-    return std::min(std::log2(q), static_cast<double>(mip.levels() - 1));
+    if (!(q2 > 1)) return 0.0;
+    return std::min(0.5 * std::log2(q2), static_cast<double>(mip.levels() - 1));
 }
 
 Color4 trilinear_at(const MipMap& mip, double lambda, Vec2 uv, int32_t& texels) {

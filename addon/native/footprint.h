@@ -2,6 +2,7 @@
 // whole periods on repeat axes, its centre and its derivative vectors.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "mipmap.h"
@@ -18,25 +19,23 @@ struct Footprint {
     Vec2 r1, r2;
 };
 
-// Corners farther than this from the origin (after the period shift) are
-// rejected as invalid: texel indices would overflow int.
-constexpr double kMaxCoordinate = 1 << 20;
-
 // Fills fp from 8 doubles (4 corners, u then v); false where a corner is not
-// finite or out of range.
+// finite or lies beyond 2^28 level-0 texels from the origin, where texel
+// indices would come close to overflowing int.
 inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& fp) {
+    // One sum bounds every corner and turns NaN or Inf into a failed test.
+    double extent = 0;
+    for (int k = 0; k < 8; ++k) extent += std::fabs(corners[k]);
+    const Level& l0 = mip.level(0);
+    if (!(extent * std::max(l0.width, l0.height) <= double(1 << 28))) return false;
     for (int k = 0; k < 4; ++k) fp.uv.p[k] = {corners[2 * k], corners[2 * k + 1]};
-    if (!fp.uv.finite()) return false;
 
     // Shift by whole periods so the corners sit near [0, 1]: the filters then
     // work close to the origin, where float texel coordinates are exact enough.
     const Vec2 mean = (fp.uv.p[0] + fp.uv.p[1] + fp.uv.p[2] + fp.uv.p[3]) * 0.25;
     const double su = mip.wrap_u() == Wrap::Repeat ? std::floor(mean.x) : 0.0;
     const double sv = mip.wrap_v() == Wrap::Repeat ? std::floor(mean.y) : 0.0;
-    for (Vec2& c : fp.uv.p) {
-        c = {c.x - su, c.y - sv};
-        if (std::fabs(c.x) > kMaxCoordinate || std::fabs(c.y) > kMaxCoordinate) return false;
-    }
+    for (Vec2& c : fp.uv.p) c = {c.x - su, c.y - sv};
 
     const Vec2* p = fp.uv.p;
     fp.r1 = ((p[1] - p[0]) + (p[2] - p[3])) * 0.5;
@@ -44,13 +43,12 @@ inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& 
 
     // The pixel centre maps to where the diagonals cross (exact under a
     // projective map); the corner mean stands in where they do not cross.
-    const Vec2 d1 = p[2] - p[0], d2 = p[3] - p[1];
-    const double den = cross(d1, d2);
-    fp.center = (p[0] + p[1] + p[2] + p[3]) * 0.25;
-    if (den != 0) {
-        const double t = cross(p[1] - p[0], d2) / den, s = cross(p[1] - p[0], d1) / den;
-        if (t > 0 && t < 1 && s > 0 && s < 1) fp.center = p[0] + d1 * t;
-    }
+    // Crossing test on numerators, so only a crossing costs a division.
+    const Vec2 d1 = p[2] - p[0], d2 = p[3] - p[1], e = p[1] - p[0];
+    const double den = cross(d1, d2), tn = cross(e, d2), sn = cross(e, d1);
+    const bool crosses = den > 0 ? (tn > 0 && tn < den && sn > 0 && sn < den)
+                                 : (den < 0 && tn < 0 && tn > den && sn < 0 && sn > den);
+    fp.center = crosses ? p[0] + d1 * (tn / den) : mean + Vec2{-su, -sv};
     return true;
 }
 

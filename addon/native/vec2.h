@@ -30,11 +30,6 @@ inline Vec2 lerp(Vec2 a, Vec2 b, double t) { return a + (b - a) * t; }
 struct Quad {
     Vec2 p[4];
 
-    bool finite() const {
-        for (const Vec2& c : p)
-            if (!std::isfinite(c.x) || !std::isfinite(c.y)) return false;
-        return true;
-    }
     // Twice the signed (shoelace) area; positive for counter-clockwise corners.
     double signed_area2() const {
         return cross(p[0], p[1]) + cross(p[1], p[2]) + cross(p[2], p[3]) + cross(p[3], p[0]);

@@ -1,0 +1,168 @@
+"""Speed against error for every filter mode, measured in one run.
+
+For each standard footprint set (ffmip.synthetic.standard_sets: isotropic,
+anisotropic 4:1 and 16:1, the 600 x 600 grazing plane) and two 1024 x 1024
+RGBA float textures (the paper's checkerboard, photograph-like value noise),
+prints per mode: ns/pixel on one thread and on all threads (medians of
+--repeats runs), texels fetched per pixel, RMSE against ``reference`` on the
+minified pixels (trilinear level > 0), and both as ratios to trilinear. Then
+the paper's claims and the project's targets beside what was measured.
+
+    python benchmarks/filter_modes.py [--repeats 3] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import numpy as np
+
+import ffmip
+from ffmip import synthetic
+
+# (label, mode, keyword arguments)
+CONFIGS = [
+    ("nearest", "nearest", {}),
+    ("bilinear", "bilinear", {}),
+    ("trilinear", "trilinear", {}),
+    ("footprint_assembly", "footprint_assembly", {}),
+    ("ffm M=8", "ffm", {"M": 8}),
+    ("ffm M=16", "ffm", {"M": 16}),
+    ("ffm M=16 float", "ffm", {"M": 16, "weights": "float"}),
+    ("ffm M=16 I", "ffm", {"M": 16, "snapping": "integer"}),
+    ("ffm M=32", "ffm", {"M": 32}),
+    ("ffm M=64", "ffm", {"M": 64}),
+    ("ffm_adaptive M=16", "ffm_adaptive", {"M": 16}),
+    ("ffm_exact M=16", "ffm_exact", {"M": 16}),
+    ("ffm_exact M=16 fit", "ffm_exact", {"M": 16, "exact_window": "fit"}),
+    ("ffm_exact M=32", "ffm_exact", {"M": 32}),
+    ("ewa", "ewa", {}),
+    ("supersample 8x8", "supersample", {"supersample": 8}),
+    ("reference", "reference", {}),
+]
+
+
+def timed(mip, quads, mode, kwargs, threads, repeats):
+    """Median seconds of ``repeats`` calls, and the last result."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = ffmip.filter(mip, quads, mode, threads=threads, **kwargs)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)), res
+
+
+def rmse(a, b):
+    return float(np.sqrt(np.mean((a[:, :3] - b[:, :3]) ** 2)))
+
+
+def measure(mip, quads, repeats):
+    """Rows for one texture and footprint set."""
+    minified = ffmip.filter(mip, quads, "trilinear").level > 0
+    ref = ffmip.filter(mip, quads[minified], "reference").colors
+    # Warm-up: builds every table this batch needs, so no timing includes it.
+    for _, mode, kw in CONFIGS:
+        ffmip.filter(mip, quads[:64], mode, **kw)
+    rows = []
+    for label, mode, kw in CONFIGS:
+        t1, res = timed(mip, quads, mode, kw, 1, repeats)
+        tn, _ = timed(mip, quads, mode, kw, 0, repeats)
+        sub = ffmip.filter(mip, quads[minified], mode, **kw)
+        rows.append(
+            {
+                "config": label,
+                "ns_1": t1 / len(quads) * 1e9,
+                "ns_all": tn / len(quads) * 1e9,
+                "texels": float(res.texels.mean()),
+                "rmse": rmse(sub.colors, ref),
+            }
+        )
+    base = next(r for r in rows if r["config"] == "trilinear")
+    for r in rows:
+        r["time_ratio"] = r["ns_1"] / base["ns_1"]
+        r["rmse_ratio"] = r["rmse"] / base["rmse"] if base["rmse"] > 0 else float("nan")
+        r["thread_speedup"] = r["ns_1"] / r["ns_all"]
+    return rows, int(minified.sum())
+
+
+def print_table(title, rows, pixels, minified):
+    print(f"\n### {title}: {pixels:,} footprints, {minified:,} minified\n")
+    print("| mode | ns/px 1 thread | ns/px all | speed-up | texels/px | RMSE (minified) | time / trilinear | RMSE / trilinear |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        print(
+            f"| {r['config']} | {r['ns_1']:.1f} | {r['ns_all']:.1f} | {r['thread_speedup']:.2f}x | {r['texels']:.1f} "
+            f"| {r['rmse']:.5f} | {r['time_ratio']:.2f} | {r['rmse_ratio']:.3f} |"
+        )
+
+
+def claims(results):
+    """Paper claims and project targets against the measurements."""
+    def get(tex, fset, cfg, key):
+        return next(r[key] for r in results[tex][fset]["rows"] if r["config"] == cfg)
+
+    lines = ["\n### Claims and targets (RMSE on minified pixels, ratios to trilinear in the same run)\n"]
+    lines.append("| claim or target | texture | set | measured | holds |")
+    lines.append("|---|---|---|---:|---|")
+
+    def row(text, tex, fset, value, ok):
+        lines.append(f"| {text} | {tex} | {fset} | {value:.3f} | {'yes' if ok else 'no'} |")
+
+    for tex in results:
+        for fset in results[tex]:
+            tri = get(tex, fset, "trilinear", "rmse")
+            fa = get(tex, fset, "footprint_assembly", "rmse")
+            r8, r16, r32 = (get(tex, fset, f"ffm M={m}", "rmse") for m in (8, 16, 32))
+            ex16 = get(tex, fset, "ffm_exact M=16", "rmse")
+            row("paper: M=8 sharper than trilinear (RMSE ratio < 1)", tex, fset, r8 / tri, r8 < tri)
+            row("paper: M=16 better than trilinear", tex, fset, r16 / tri, r16 < tri)
+            row("paper: M=32 equal to footprint assembly (ratio to FA <= 1.1)", tex, fset, r32 / fa, r32 <= 1.1 * fa)
+            row("target: ffm M=16 <= 0.75x trilinear", tex, fset, r16 / tri, r16 <= 0.75 * tri)
+            row("target: ffm M=32 <= 0.55x trilinear", tex, fset, r32 / tri, r32 <= 0.55 * tri)
+            row("target: ffm_exact M=16 <= 0.35x trilinear", tex, fset, ex16 / tri, ex16 <= 0.35 * tri)
+            t_ex = get(tex, fset, "ffm_exact M=16", "time_ratio")
+            row("target: ffm_exact M=16 cost <= 3x trilinear", tex, fset, t_ex, t_ex <= 3)
+            t16 = get(tex, fset, "ffm M=16", "time_ratio")
+            row("target: ffm M=16 cost <= 1.5x trilinear", tex, fset, t16, t16 <= 1.5)
+            ns = get(tex, fset, "trilinear", "ns_1")
+            row("target: trilinear >= 25 Mpixel/s on 1 thread (Mpx/s)", tex, fset, 1e3 / ns, 1e3 / ns >= 25)
+            sp = get(tex, fset, "trilinear", "thread_speedup")
+            if (os.cpu_count() or 1) >= 2:
+                row("target: 2 threads >= 1.8x one (trilinear speed-up)", tex, fset, sp, sp >= 1.8)
+    print("\n".join(lines))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs per mode (median reported)")
+    ap.add_argument("--footprints", type=int, default=20000, help="footprints per synthetic set")
+    ap.add_argument("--json", help="also write the measurements here")
+    args = ap.parse_args()
+
+    print(f"# ffmip {ffmip.__version__}: filter modes, speed against error")
+    print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} hardware threads, Python {platform.python_version()}, numpy {np.__version__}")
+    textures = {
+        "checkerboard": synthetic.checkerboard(1024, 16),
+        "value_noise": synthetic.value_noise(1024),
+    }
+    sets = synthetic.standard_sets(1024, n=args.footprints)
+    results = {}
+    for tname, tex in textures.items():
+        mip = ffmip.MipMap(tex)
+        results[tname] = {}
+        for sname, quads in sets.items():
+            rows, minified = measure(mip, quads, args.repeats)
+            results[tname][sname] = {"rows": rows, "footprints": len(quads), "minified": minified}
+            print_table(f"{tname} / {sname}", rows, len(quads), minified)
+    claims(results)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
