@@ -84,7 +84,8 @@ def test_hard_case_battery_gives_finite_in_range_results(h, w, ch, wrap):
             if not ok:
                 failures.append((mode, kw, names[k], batch[k].tolist(), col.tolist(), float(r.level[k]),
                                  int(r.path[k])))
-    assert not failures, f"{len(failures)} bad results, first: {failures[0]}"
+    kinds = sorted({(f[0], f[2]) for f in failures})
+    assert not failures, f"{len(failures)} bad results in (mode, case) {kinds}; first: {failures[0]}"
 
 
 @pytest.mark.parametrize("mode", ALL_MODES)
@@ -122,14 +123,45 @@ def test_non_finite_corners_give_zero_and_invalid(mode, bad):
     assert np.array_equal(r.colors[9], alone.colors[0]) and r.path[9] == alone.path[0]
 
 
-@pytest.mark.parametrize("mode", ["trilinear", "ffm", "reference", "ffm_exact"])
+LIMIT_MODES = ["nearest", "ffm", "reference"]
+
+
+@pytest.mark.parametrize("mode", LIMIT_MODES)
 def test_corners_beyond_the_coordinate_limit_are_invalid(mode):
-    # footprint.h: corners farther than 2^20 from the origin after the period
-    # shift are invalid (texel indices would overflow)
+    # footprint.h: a corner beyond 2^28 level-0 texels from the origin is
+    # invalid (texel indices would come close to overflowing int)
     mip = ffmip.MipMap(random_texture(8, 8, 1), "clamp")
-    q = np.array([[[0.1, 0.1], [3e6, 0.1], [3e6, 0.5], [0.1, 0.5]]])
+    x = 2.0**29 / 8
+    q = np.array([[[0.1, 0.1], [x, 0.1], [x, 0.5], [0.1, 0.5]]])
     r = ffmip.filter(mip, q, mode=mode)
     assert int(r.path[0]) == int(P.INVALID) and r.colors[0, 0] == 0
+
+
+@pytest.mark.parametrize("mode", LIMIT_MODES)
+def test_corners_inside_the_coordinate_limit_are_valid(mode):
+    """A 1-texel quad 2^27 texels out under clamp: every corner lies within the
+    documented 2^28, so it reads the edge texels, not INVALID."""
+    tex = random_texture(2, 8192, 1, seed=3)
+    mip = ffmip.MipMap(tex, "clamp")
+    x = 2.0**27 / 8192
+    q = np.array([[[x, 0.2], [x + 1 / 8192, 0.2], [x + 1 / 8192, 0.7], [x, 0.7]]])
+    r = ffmip.filter(mip, q, mode=mode)
+    assert int(r.path[0]) != int(P.INVALID), ffmip.Path(int(r.path[0]))
+    assert tex[:, -1, 0].min() - 1e-6 <= r.colors[0, 0] <= tex[:, -1, 0].max() + 1e-6
+
+
+@pytest.mark.parametrize("mode", LIMIT_MODES)
+@pytest.mark.parametrize("u", [1e4, -3e4])
+def test_repeat_far_from_the_origin_on_a_large_texture(mode, u):
+    """Issue 2: results do not depend on whole-period shifts, also at u = 1e4.
+    On an 8192-wide texture u = 3e4 is 2.5e8 texels, inside 2^28."""
+    tex = random_texture(2, 8192, 1, seed=4)
+    mip = ffmip.MipMap(tex, "repeat")
+    q = np.array([[[0.3, 0.2], [0.3 + 4 / 8192, 0.2], [0.3 + 4 / 8192, 0.7], [0.3, 0.7]]])
+    a = ffmip.filter(mip, q, mode=mode)
+    b = ffmip.filter(mip, q + [u, 0], mode=mode)
+    assert int(b.path[0]) == int(a.path[0]), (ffmip.Path(int(a.path[0])), ffmip.Path(int(b.path[0])))
+    assert abs(float(a.colors[0, 0]) - float(b.colors[0, 0])) < 1e-4
 
 
 def test_empty_batch_and_leading_dimensions():
