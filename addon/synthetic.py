@@ -51,10 +51,22 @@ def value_noise(size: int = 1024, octaves: int = 6, seed: int = 1, channels: int
 # ---- Footprints ------------------------------------------------------------------
 
 
+def _z_order(points: np.ndarray, bits: int = 10) -> np.ndarray:
+    """Indices sorting UV points (N, 2) in [0, 1) along a Z (Morton) curve."""
+    cells = np.clip((points * (1 << bits)).astype(np.int64), 0, (1 << bits) - 1)
+    code = np.zeros(len(points), np.int64)
+    for b in range(bits):
+        code |= ((cells[:, 0] >> b) & 1) << (2 * b) | ((cells[:, 1] >> b) & 1) << (2 * b + 1)
+    return np.argsort(code, kind="stable")
+
+
 def rectangles(n: int, size_texels, aspect: float, tex_size: int, seed: int = 0) -> np.ndarray:
     """n rotated rectangles (parallelogram footprints of an affine pixel) at
     random centres: minor side ``size_texels`` (a number or (lo, hi) for a
-    log-uniform range) in level-0 texels, major side ``aspect`` times that."""
+    log-uniform range) in level-0 texels, major side ``aspect`` times that.
+    They come ordered along a Z curve of their centres, as a renderer's tiles
+    would visit them, so timings see a renderer's memory coherence rather
+    than one cache miss per pixel."""
     rng = np.random.default_rng(seed)
     if np.isscalar(size_texels):
         minor = np.full(n, float(size_texels))
@@ -64,6 +76,8 @@ def rectangles(n: int, size_texels, aspect: float, tex_size: int, seed: int = 0)
     major = minor * aspect
     theta = rng.uniform(0, math.pi, n)
     centre = rng.uniform(0, 1, (n, 2))
+    order = _z_order(centre)
+    centre, minor, major, theta = centre[order], minor[order], major[order], theta[order]
     ax = np.stack([np.cos(theta), np.sin(theta)], 1) * (major / tex_size / 2)[:, None]
     ay = np.stack([-np.sin(theta), np.cos(theta)], 1) * (minor / tex_size / 2)[:, None]
     return np.stack([centre - ax - ay, centre + ax - ay, centre + ax + ay, centre - ax + ay], 1)
