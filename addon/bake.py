@@ -35,6 +35,9 @@ import numpy as np
 from . import api
 from ._native import Path as PathCode
 
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
 PATH_NAMES = {int(v): name for name, v in PathCode.__members__.items()}
 
 
@@ -68,6 +71,7 @@ def atomic_write(path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
         os.replace(tmp, path)
     except BaseException:
         try:

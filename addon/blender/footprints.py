@@ -229,7 +229,7 @@ def uses_image(obj, image) -> bool:
     an Image Texture node, also inside node groups."""
     for slot in obj.material_slots:
         mat = slot.material
-        if mat is not None and mat.use_nodes and _node_trees_use(mat.node_tree, image, set()):
+        if mat is not None and mat.node_tree is not None and _node_trees_use(mat.node_tree, image, set()):
             return True
     return False
 

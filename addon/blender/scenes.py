@@ -39,11 +39,17 @@ def image_from_array(name: str, texels: np.ndarray, *, linear: bool = True, pack
     return img
 
 
+def _new_material(name: str):
+    mat = bpy.data.materials.new(name)
+    if bpy.app.version < (5, 0, 0):  # node materials are the only kind from 5.0 on
+        mat.use_nodes = True
+    return mat
+
+
 def textured_material(name: str, image, *, uv_map: str | None = None, extension: str = "REPEAT", emission: bool = True):
     """A material that shows ``image`` through UV: an emission shader (so the
     render shows the texture unlit), Image Texture with ``extension``."""
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    mat = _new_material(name)
     nt = mat.node_tree
     nt.nodes.clear()
     out = nt.nodes.new("ShaderNodeOutputMaterial")
@@ -64,8 +70,7 @@ def textured_material(name: str, image, *, uv_map: str | None = None, extension:
 def uv_material(name: str = "show_uv"):
     """A material whose emission colour is the UV coordinate (u, v, 0):
     renders Cycles' own UV at each pixel."""
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    mat = _new_material(name)
     nt = mat.node_tree
     nt.nodes.clear()
     out = nt.nodes.new("ShaderNodeOutputMaterial")

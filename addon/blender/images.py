@@ -1,0 +1,89 @@
+"""bpy images as ffmip textures: scene-linear float32 (H, W, 4), row 0 at
+the bottom (v = 0), which is the order ``Image.pixels`` already has.
+
+What ``Image.pixels`` holds depends on the buffer: a float buffer (EXR, HDR,
+float generated images) is already scene-linear; a byte buffer (PNG, JPEG,
+byte generated images) holds the file's values in the image's colour space,
+which is decoded here: sRGB through the sRGB transfer function, linear and
+non-colour spaces as they are. Other colour spaces are refused (bake from the
+file with ``image_file=`` and a colour space instead).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..bake import BakeError, srgb_to_linear
+
+# Byte-image colour spaces whose values are used as they are.
+LINEAR_SPACES = {"Linear", "Linear Rec.709", "Non-Color", "Raw", "Linear CIE-XYZ E", "Generic Data"}
+SRGB_SPACES = {"sRGB", "sRGB 2.2"}
+
+
+def find_image(name_or_image):
+    """A ``bpy.types.Image`` from itself or its name."""
+    import bpy
+
+    if isinstance(name_or_image, bpy.types.Image):
+        return name_or_image
+    img = bpy.data.images.get(name_or_image)
+    if img is None:
+        have = ", ".join(repr(i.name) for i in bpy.data.images) or "none"
+        raise BakeError(f"no image named {name_or_image!r} (images: {have})")
+    return img
+
+
+def image_texels(image) -> np.ndarray:
+    """The image's pixels as scene-linear float32 (H, W, 4), row 0 at v = 0.
+    Works for file, packed and generated images."""
+    image = find_image(image)
+    if image.type in ("RENDER_RESULT", "COMPOSITING") or image.source not in ("FILE", "GENERATED"):
+        raise BakeError(
+            f"image {image.name!r} is a {image.source.lower()} {image.type.lower()} image; "
+            "ffmip bakes still images (files, packed or generated), not UDIM tiles, movies or render results"
+        )
+    w, h = image.size
+    if w == 0 or h == 0:
+        where = f" (file {image.filepath!r})" if image.filepath else ""
+        raise BakeError(f"image {image.name!r} has no pixels; is its file missing?{where}")
+    channels = image.channels
+    px = np.empty(w * h * channels, np.float32)
+    image.pixels.foreach_get(px)
+    px = px.reshape(h, w, channels)
+    out = np.ones((h, w, 4), np.float32)
+    if channels >= 3:
+        out[..., :3] = px[..., :3]
+        if channels == 4:
+            out[..., 3] = px[..., 3]
+    else:
+        out[..., :3] = px[..., :1]
+        if channels == 2:
+            out[..., 3] = px[..., 1]
+    if not image.is_float:
+        space = image.colorspace_settings.name
+        if space in SRGB_SPACES:
+            out[..., :3] = srgb_to_linear(out[..., :3])
+        elif space not in LINEAR_SPACES:
+            raise BakeError(
+                f"image {image.name!r} is in colour space {space!r}; ffmip decodes sRGB and linear spaces "
+                f"({', '.join(sorted(SRGB_SPACES | LINEAR_SPACES))}); bake from the file with --image-file instead"
+            )
+    if not np.isfinite(out).all():
+        raise BakeError(f"image {image.name!r} has NaN or infinite pixels")
+    return out
+
+
+def image_wrap(image, objects=()) -> str:
+    """The ffmip wrap matching the Image Texture node's extension for this
+    image in the objects' materials: REPEAT -> repeat, EXTEND -> clamp,
+    CLIP -> black (the first node found; repeat if none)."""
+    ext = {"REPEAT": "repeat", "EXTEND": "clamp", "CLIP": "black", "MIRROR": "repeat"}
+    for ob in objects:
+        for slot in getattr(ob, "material_slots", ()):
+            mat = slot.material
+            if mat is None or mat.node_tree is None:
+                continue
+            for node in mat.node_tree.nodes:
+                if node.type == "TEX_IMAGE" and node.image == image:
+                    return ext.get(node.extension, "repeat")
+    return "repeat"
