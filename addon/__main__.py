@@ -11,12 +11,14 @@ import argparse
 import sys
 
 from . import tables
+from .blender import cli as blender_cli
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m ffmip", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     tables.add_command(sub)
+    blender_cli.add_commands(sub)
     args = parser.parse_args(argv)
     return args.func(args) or 0
 
