@@ -436,3 +436,43 @@ def ffm_exact(levels, quad_uv, M=16, window="eq11", wrap_u="repeat", wrap_v="rep
         acc += cov[r, c] * texel(levels[l], x0 + c, y0 + r, wrap_u, wrap_v)
         total += cov[r, c]
     return acc / total, l
+
+
+# ---- Footprint assembly (footprint_assembly.cpp's documented rule) ---------------------
+
+
+def trilinear_at(levels, lam: float, uv, wrap_u="repeat", wrap_v="repeat"):
+    l = floor(lam)
+    f = float(np.float32(lam - l))
+    fine = bilinear(levels[l], uv, wrap_u, wrap_v)
+    if f == 0 or l + 1 >= len(levels):
+        return fine
+    return fine * (1 - f) + bilinear(levels[l + 1], uv, wrap_u, wrap_v) * f
+
+
+def footprint_assembly(levels, q, max_probes=16, wrap_u="repeat", wrap_v="repeat"):
+    """(colour, lambda, probes): N trilinear probes stepped along the longer
+    derivative vector (paper eqs 6-7), N the side ratio rounded to a power of
+    two in log2, capped; probe size max(width, length / N)."""
+    h0, w0 = levels[0].shape[:2]
+    r1, r2 = derivatives(q)
+    a, b = r1 * [w0, h0], r2 * [w0, h0]
+    la, lb = a @ a, b @ b
+    if la != lb:
+        axis = r1 if la > lb else r2
+    elif abs(a[0]) != abs(b[0]):
+        axis = r1 if abs(a[0]) > abs(b[0]) else r2
+    else:
+        axis = r1 if abs(a[1]) >= abs(b[1]) else r2
+    long_len = max(math.sqrt(la), math.sqrt(lb))
+    width = abs(cross(a, b)) / long_len if long_len > 0 else 0.0
+    probes = 1
+    if width > 0 and long_len > width:
+        probes = int(min(2.0 ** round(math.log2(long_len / width)), max_probes))
+    elif width == 0 and long_len > 1:
+        probes = max_probes
+    probe = max(width, long_len / probes)
+    lam = min(math.log2(probe), len(levels) - 1) if probe > 1 else 0.0
+    c = footprint_center(q)
+    cols = [trilinear_at(levels, lam, c + axis * ((k + 0.5) / probes - 0.5), wrap_u, wrap_v) for k in range(probes)]
+    return np.mean(cols, axis=0), lam, probes

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import example, given, settings, strategies as st  # noqa: E402
 
 import ffmip  # noqa: E402
 
@@ -50,7 +50,13 @@ def _near_grid(q, mip):
     return out
 
 
-def _compare(mode, a, b, mask=None):
+# EWA weighs texels through a 128-entry Gaussian table (as pbrt): a centre that
+# moves by one rounding step can move a texel to the next entry, about 1.6% of
+# its weight. Lattice corners put texels exactly on entry boundaries often.
+EWA_LUT_TOL = 0.02
+
+
+def _compare(mode, a, b, mask=None, tol=TOL):
     if mode in LABEL_EXACT:
         assert same_bits(a.colors, b.colors) and same_bits(a.level, b.level)
         assert same_bits(a.texels, b.texels) and same_bits(a.path, b.path)
@@ -61,18 +67,18 @@ def _compare(mode, a, b, mask=None):
     if mode == "nearest":
         assert np.array_equal(ca, cb)
     else:
-        bad = np.abs(ca - cb).max(axis=1) > TOL
+        bad = np.abs(ca - cb).max(axis=1) > tol
         assert not bad.any(), (mode, np.nonzero(bad)[0][:5], ca[bad][:3], cb[bad][:3])
 
 
-def _check_relabel(mip, q, mode):
+def _check_relabel(mip, q, mode, tol=TOL):
     mask = _near_grid(q, mip) if mode == "nearest" else None
     for kw in _opts(mode):
         base = ffmip.filter(mip, q, mode=mode, **kw)
         for s in (1, 2, 3):
-            _compare(mode, base, ffmip.filter(mip, np.roll(q, s, axis=1), mode=mode, **kw), mask)
-        _compare(mode, base, ffmip.filter(mip, q[:, [0, 3, 2, 1]], mode=mode, **kw), mask)
-        _compare(mode, base, ffmip.filter(mip, q[:, ::-1], mode=mode, **kw), mask)
+            _compare(mode, base, ffmip.filter(mip, np.roll(q, s, axis=1), mode=mode, **kw), mask, tol)
+        _compare(mode, base, ffmip.filter(mip, q[:, [0, 3, 2, 1]], mode=mode, **kw), mask, tol)
+        _compare(mode, base, ffmip.filter(mip, q[:, ::-1], mode=mode, **kw), mask, tol)
 
 
 @pytest.mark.parametrize("mode", ALL_MODES)
@@ -87,6 +93,9 @@ def test_corner_order_and_orientation_random_quads(mode, key, seed):
 @pytest.mark.parametrize("mode", ALL_MODES)
 @settings(max_examples=80)
 @given(key=tex_keys, corners=lattice_quads, denom=st.sampled_from([1, 2, 4, 8]))
+@example(key=(64, 48, 4), corners=[(3, 1), (13, -17), (31, 0), (77, 0)], denom=1)  # found by hypothesis
+@example(key=(16, 16, 3), corners=[(-30, 56), (-30, -30), (-30, 56), (45, 13)], denom=1)  # found by hypothesis
+@example(key=(16, 16, 3), corners=[(1, 0), (0, 1), (1, 3), (-1, 1)], denom=1)  # found by hypothesis
 def test_corner_order_and_orientation_lattice_quads(mode, key, corners, denom):
     """Corners on a texel lattice (grid lines, coincident and collinear corners
     are common): the tie rules must not depend on labels either."""
@@ -95,7 +104,7 @@ def test_corner_order_and_orientation_lattice_quads(mode, key, corners, denom):
     if mode in CENTRE_MODES:
         hypothesis.assume(not _diagonal_touches_corner(corners))
     q = (np.array(corners, np.float64) / denom / [w, h])[None]
-    _check_relabel(mip, q, mode)
+    _check_relabel(mip, q, mode, tol=EWA_LUT_TOL if mode == "ewa" else TOL)
 
 
 # Modes that sample at the footprint's centre: where the diagonals cross, or the
@@ -176,3 +185,28 @@ def test_integer_snapping_does_not_depend_on_labels_when_a_corner_sits_at_the_ce
     for other in (np.roll(q, 1, axis=1), np.roll(q, 2, axis=1), np.roll(q, 3, axis=1), q[:, ::-1]):
         r = ffmip.filter(mip, other, mode="ffm", M=8, snapping="integer")
         assert same_bits(base.colors, r.colors), (base.colors, r.colors)
+
+
+def test_reference_of_a_zero_area_v_shape_does_not_depend_on_labels():
+    """Minimal case found by hypothesis: corners 0 and 2 coincide, so the quad
+    is two segments (a 'V') with no area. The two longest corner spans tie, and
+    the segment the reference averages along depended on the starting corner."""
+    tex = np.arange(256, dtype=np.float32).reshape(16, 16)
+    mip = ffmip.MipMap(tex, "clamp")
+    q = (np.array([(2.5, 10.5), (2.5, 2.5), (2.5, 10.5), (10.5, 6.5)]) / 16)[None]
+    got = [float(ffmip.filter(mip, x, mode="reference").colors[0, 0])
+           for x in (q, np.roll(q, 1, 1), np.roll(q, 2, 1), np.roll(q, 3, 1), q[:, ::-1])]
+    assert len(set(got)) == 1, got
+
+
+def test_footprint_assembly_axis_tie_does_not_depend_on_labels():
+    """Minimal case found by hypothesis: a kite whose derivative vectors are
+    mirror images, r1 = (0.5, 1.5), r2 = (-0.5, 1.5) texels: equal length,
+    equal |x|, equal |y|, so longer_axis's tie rule cannot tell them apart and
+    the two probes run along whichever comes first."""
+    tex = ((np.arange(256) * 37) % 101).astype(np.float32).reshape(16, 16)  # not linear
+    mip = ffmip.MipMap(tex, "repeat")
+    q = (np.array([(1, 0), (0, 1), (1, 3), (-1, 1)], np.float64) / 16)[None]
+    got = [float(ffmip.filter(mip, x, mode="footprint_assembly").colors[0, 0])
+           for x in (q, np.roll(q, 1, 1), np.roll(q, 2, 1), np.roll(q, 3, 1), q[:, ::-1])]
+    assert max(got) - min(got) < 1e-4, got

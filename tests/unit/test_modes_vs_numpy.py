@@ -71,6 +71,10 @@ def test_nearest_bilinear_trilinear_match_numpy(wrap, h, w):
         col, lam = R.trilinear(levels, qk, wrap, wrap)
         np.testing.assert_allclose(rt.colors[k], col, atol=1e-5)
         assert rt.level[k] == pytest.approx(lam, abs=1e-5)
+    assert (rn.texels == 1).all() and (rb.texels == 4).all()
+    assert np.isin(rt.texels, [4, 8]).all()
+    frac = rt.level != np.floor(rt.level)
+    assert (rt.texels[frac] == 8).all() and (rt.texels[~frac] == 4).all()
     assert (rn.path == int(ffmip.Path.NEAREST)).all()
     assert (rb.path == int(ffmip.Path.BILINEAR)).all()
     assert (rt.path == int(ffmip.Path.TRILINEAR)).all()
@@ -137,6 +141,8 @@ HAND = [
     ((-1, 3, 1, 4), "black", 30 / 2),  # black: zero outside, area still counts
     ((0, 0, 3, 1), "black", 1.0),
     ((2, 1, 6, 2), "repeat", (12 + 13 + 10 + 11) / 4),  # a whole period in u
+    ((-4, 0, 8, 8), "repeat", 16.5),  # 3 x 2 whole periods: the texture's mean
+    ((1, -40, 2, 40), "repeat", 16.0),  # 20 periods of column 1 (mean of 1, 11, 21, 31)
 ]
 
 
@@ -333,3 +339,21 @@ def test_paper_premise_matches_border_count_of_the_split():
                 border = sum(p % a in (0, a - 1) or p // a in (0, b - 1) for p in tri)
                 miss |= border < 2
             assert got[k] == int(miss), (k, d["tris"], (a, b))
+
+
+@pytest.mark.parametrize("wrap", WRAPS)
+@pytest.mark.parametrize("max_probes", [1, 4, 16])
+def test_footprint_assembly_matches_numpy(wrap, max_probes):
+    h, w = 64, 96
+    tex = random_texture(h, w, 2, seed=5)
+    mip = ffmip.MipMap(tex, wrap)
+    levels = levels_of(mip)
+    q = np.concatenate([parallelograms(100, w, h, size=(0.5, 8), aspect=(1, 20), seed=4, centre=(-0.2, 1.2)),
+                        convex_quads(60, w, h, seed=5)])
+    r = ffmip.filter(mip, q, mode="footprint_assembly", fa_max_probes=max_probes)
+    for k in range(len(q)):
+        col, lam, probes = R.footprint_assembly(levels, R.period_shift(q[k], wrap, wrap), max_probes, wrap, wrap)
+        np.testing.assert_allclose(r.colors[k], col, atol=2e-5)
+        assert r.level[k] == pytest.approx(lam, abs=1e-5)
+        assert r.texels[k] <= 8 * probes
+    assert int(r.path[0]) == int(ffmip.Path.FOOTPRINT_ASSEMBLY)
