@@ -178,3 +178,207 @@ def checkerboard(*, size: int = 600, texture: int = 1024, squares: int = 16, ext
     add_camera(location=(0, 0, v["camera_height"]), rotation=(math.radians(90 - v["pitch_deg"]), 0, 0),
                angle_deg=v["fov_deg"], clip=(0.001, v["max_distance"]))
     return scene
+
+
+def _view_camera(scene, *, height: float, pitch_deg: float, fov_deg: float, clip_end: float, yaw_deg: float = 0.0):
+    return add_camera(location=(0, 0, height), rotation=(math.radians(90 - pitch_deg), 0, math.radians(yaw_deg)),
+                      angle_deg=fov_deg, clip=(0.001, clip_end), scene=scene)
+
+
+# ---- The map scene: a 2048 x 2048 photographic texture -------------------------------------
+
+PHOTO_NAMES = ("city", "courtyard", "forest", "interior", "night", "studio", "sunrise", "sunset")
+
+
+def photo_mosaic() -> np.ndarray:
+    """A 2048 x 2048 texture made of real photographs: the eight 1024 x 512
+    world HDRIs that Blender ships in ``datafiles/studiolights/world`` (CC0,
+    Greg Zaal / Poly Haven; see the ``license.txt`` beside them), laid out two
+    across and four down. Each photograph is scaled so its 99.5th-percentile
+    luminance is 1 and clipped to [0, 1] (scene-linear), so the mosaic reads
+    like an ordinary photographic texture rather than a light probe.
+    float32 (2048, 2048, 4), row 0 at the bottom."""
+    import os
+
+    folder = bpy.utils.system_resource("DATAFILES", path="studiolights/world")
+    tiles = []
+    for name in PHOTO_NAMES:
+        path = os.path.join(folder, name + ".exr")
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"Blender's studio light {path} is missing; the map scene needs it")
+        img = bpy.data.images.load(path, check_existing=False)
+        try:
+            w, h = img.size
+            px = np.empty(w * h * img.channels, np.float32)
+            img.pixels.foreach_get(px)
+            px = px.reshape(h, w, img.channels)[..., :3]
+        finally:
+            bpy.data.images.remove(img)
+        if (w, h) != (1024, 512):  # pragma: no cover - Blender has shipped 1024 x 512 since 2.80
+            raise ValueError(f"{path} is {w}x{h}, expected 1024x512")
+        lum = px @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+        px = np.clip(px / max(float(np.percentile(lum, 99.5)), 1e-6), 0.0, 1.0)
+        tiles.append(px)
+    rows = [np.concatenate(tiles[2 * r : 2 * r + 2], axis=1) for r in range(4)]
+    rgb = np.concatenate(rows[::-1], axis=0)  # first pair at the top
+    out = np.ones((2048, 2048, 4), np.float32)
+    out[..., :3] = rgb
+    return out
+
+
+def map_plane(*, size: int = 600, tile: float = 4.0, extent: float = 80.0):
+    """The paper's map scene: the 2048 x 2048 photographic mosaic (one copy per
+    ``tile`` units, repeated) on the ground plane, seen as in the
+    checkerboard scene."""
+    scene = reset()
+    set_render(scene, size, size)
+    v = CHECKER_VIEW
+    img = image_from_array("map", photo_mosaic())
+    mat = textured_material("map", img)
+    n = extent / tile
+    grid_plane("ground", extent, extent, uv_scale=(n, n), uv_offset=(0.5 - n / 2, -n / 2), material=mat)
+    _view_camera(scene, height=v["camera_height"] * tile, pitch_deg=v["pitch_deg"], fov_deg=v["fov_deg"],
+                 clip_end=v["max_distance"])
+    return scene
+
+
+# ---- Tunnel and sphere ---------------------------------------------------------------------
+
+
+def tunnel(*, size: int = 600, texture: int = 1024, radius: float = 1.0, length: float = 60.0, segments: int = 64,
+           rings: int = 60, repeat=(4.0, 30.0)):
+    """A checkerboard-lined tunnel (the inside of a cylinder along +y) seen
+    from its axis: every direction is a different footprint anisotropy.
+    UV: u around (``repeat[0]`` tiles), v along (``repeat[1]`` tiles)."""
+    scene = reset()
+    set_render(scene, size, size)
+    img = image_from_array("checkerboard", synthetic.checkerboard(texture, 16))
+    mat = textured_material("checkerboard", img)
+    verts, faces, uvs = [], [], []
+    for j in range(rings + 1):
+        for i in range(segments + 1):  # the seam column is duplicated so u runs 0..1
+            a = 2 * math.pi * i / segments
+            verts.append((radius * math.cos(a), length * j / rings, radius * math.sin(a)))
+    for j in range(rings):
+        for i in range(segments):
+            k = j * (segments + 1) + i
+            f = (k, k + segments + 1, k + segments + 2, k + 1)  # facing the axis
+            faces.append(f)
+            for q in f:
+                jj, ii = divmod(q, segments + 1)
+                uvs.append((repeat[0] * ii / segments, repeat[1] * jj / rings))
+    mesh_object("tunnel", verts, faces, uvs, scene=scene, material=mat)
+    add_camera(location=(0.15, 0.0, -0.2), rotation=(math.radians(90), 0, math.radians(-8)), angle_deg=70.0,
+               clip=(0.001, length * 2), scene=scene)
+    return scene
+
+
+def uv_sphere_mesh(name: str, radius: float, segments: int, rings: int, scene=None, material=None):
+    """A UV sphere with a latitude-longitude UV map (u around from -y, v from
+    the south pole); the seam's vertices are doubled so u runs 0..1."""
+    verts, faces, uvs = [], [], []
+    for j in range(rings + 1):
+        th = math.pi * j / rings - math.pi / 2
+        for i in range(segments + 1):
+            ph = 2 * math.pi * i / segments
+            verts.append((radius * math.cos(th) * math.sin(ph), -radius * math.cos(th) * math.cos(ph), radius * math.sin(th)))
+    for j in range(rings):
+        for i in range(segments):
+            k = j * (segments + 1) + i
+            f = (k, k + 1, k + segments + 2, k + segments + 1)
+            faces.append(f)
+            for q in f:
+                jj, ii = divmod(q, segments + 1)
+                uvs.append((ii / segments, jj / rings))
+    return mesh_object(name, verts, faces, uvs, scene=scene, material=material)
+
+
+def sphere(*, size: int = 600, texture: int = 1024, segments: int = 128, rings: int = 64):
+    """A sphere with a lat-long photograph-like texture (value noise) and the
+    checkerboard's grid lines, seen from outside: footprints from isotropic
+    at the centre to strongly anisotropic at the silhouette, and the UV seam
+    in view."""
+    scene = reset()
+    set_render(scene, size, size)
+    tex = synthetic.value_noise(texture, seed=5)
+    tex[..., :3] *= 0.6 + 0.4 * synthetic.checkerboard(texture, 32)[..., :3]
+    img = image_from_array("sphere", tex)
+    uv_sphere_mesh("sphere", 1.0, segments, rings, scene=scene, material=textured_material("sphere", img))
+    add_camera(location=(-0.9, -3.2, 0.6), rotation=(math.radians(80), 0, math.radians(-15)), angle_deg=45.0,
+               clip=(0.01, 100.0), scene=scene)
+    return scene
+
+
+# ---- Camera animation -------------------------------------------------------------------------
+
+
+def camera_animation(*, size: int = 600, texture: int = 1024, frames: int = 48):
+    """The checkerboard plane with the camera gliding forward, turning and
+    dipping toward the plane over frames 1..``frames``: temporal tests
+    (shimmering, level changes from frame to frame)."""
+    scene = checkerboard(size=size, texture=texture)
+    cam = scene.camera
+    scene.frame_start, scene.frame_end = 1, frames
+    for f, (y, yaw, pitch) in ((1, (0.0, 0.0, 20.0)), (frames, (3.0, 25.0, 8.0))):
+        cam.location = (0.0, y, CHECKER_VIEW["camera_height"])
+        cam.rotation_euler = (math.radians(90 - pitch), 0, math.radians(yaw))
+        cam.keyframe_insert("location", frame=f)
+        cam.keyframe_insert("rotation_euler", frame=f)
+    scene.frame_set(1)
+    return scene
+
+
+# ---- Hard cases -------------------------------------------------------------------------------
+
+
+def grazing(*, size: int = 600, texture: int = 1024, angle_deg: float = 89.0):
+    """The checkerboard plane seen with the view axis ``angle_deg`` from the
+    plane's normal (89: one degree above the plane): extreme anisotropy."""
+    scene = checkerboard(size=size, texture=texture)
+    scene.camera.rotation_euler = (math.radians(angle_deg), 0, 0)
+    scene.camera.location.z = 0.05
+    return scene
+
+
+def seam(*, size: int = 200, texture: int = 256):
+    """Two faces side by side whose UVs jump at the shared edge (u 0..0.5 on
+    the left face, 0.7..1.2 on the right): the pixels on the edge belong to
+    one face or the other, each with its own plane's footprint."""
+    scene = reset()
+    set_render(scene, size, size)
+    img = image_from_array("checkerboard", synthetic.checkerboard(texture, 8))
+    verts = [(-1, -1, 0), (0, -1, 0), (1, -1, 0), (-1, 1, 0), (0, 1, 0), (1, 1, 0)]
+    faces = [(0, 1, 4, 3), (1, 2, 5, 4)]
+    uvs = [(0.0, 0.0), (0.5, 0.0), (0.5, 1.0), (0.0, 1.0), (0.7, 0.0), (1.2, 0.0), (1.2, 1.0), (0.7, 1.0)]
+    mesh_object("seam", verts, faces, uvs, scene=scene, material=textured_material("checkerboard", img))
+    add_camera(location=(0.0, -1.8, 1.6), rotation=(math.radians(45), 0, 0), angle_deg=50.0, scene=scene)
+    return scene
+
+
+def tiny_texture(*, size: int = 200, texture: int = 4, tiles: float = 400.0):
+    """A ``texture`` x ``texture`` checkerboard repeated ``tiles`` times across
+    a plane seen from above: each pixel's footprint covers many copies of the
+    whole texture (the top MIP level and beyond)."""
+    scene = reset()
+    set_render(scene, size, size)
+    img = image_from_array("tiny", synthetic.checkerboard(texture, 2))
+    grid_plane("plane", 2.0, 2.0, uv_scale=(tiles, tiles), material=textured_material("tiny", img))
+    add_camera(location=(0.0, -1.0, 1.2), rotation=(math.radians(40), 0, 0), angle_deg=60.0, scene=scene)
+    return scene
+
+
+BUILDERS = {
+    "checkerboard": checkerboard,
+    "map": map_plane,
+    "tunnel": tunnel,
+    "sphere": sphere,
+    "camera_animation": camera_animation,
+    "grazing_89": grazing,
+    "seam": seam,
+    "tiny_texture": tiny_texture,
+}
+
+# The image each scene's materials sample (what `ffmip bake --image` takes).
+IMAGES = {"checkerboard": "checkerboard", "map": "map", "tunnel": "checkerboard", "sphere": "sphere",
+          "camera_animation": "checkerboard", "grazing_89": "checkerboard", "seam": "checkerboard",
+          "tiny_texture": "tiny"}
