@@ -199,14 +199,19 @@ def test_reference_of_a_zero_area_v_shape_does_not_depend_on_labels():
     assert len(set(got)) == 1, got
 
 
-def test_footprint_assembly_axis_tie_does_not_depend_on_labels():
-    """Minimal case found by hypothesis: a kite whose derivative vectors are
-    mirror images, r1 = (0.5, 1.5), r2 = (-0.5, 1.5) texels: equal length,
-    equal |x|, equal |y|, so longer_axis's tie rule cannot tell them apart and
-    the two probes run along whichever comes first."""
+@pytest.mark.parametrize("corners", [
+    [(1, 0), (0, 1), (1, 3), (-1, 1)],  # kite, mirror-image derivatives (found by hypothesis)
+    [(8, 4), (12, 8), (8, 12), (4, 8)],  # square turned 45 degrees
+    [(4, 4), (12, 4), (12, 8), (4, 8)],  # axis-aligned 2:1 rectangle
+    [(8, 2), (12, 8), (8, 14), (4, 8)],  # rhombus, long axis vertical
+])
+def test_footprint_assembly_axis_tie_does_not_depend_on_labels(corners):
+    """Equal-length derivative vectors: longer_axis's tie rule (larger |x|,
+    then |y|) cannot tell mirror images apart, so for the kite the probes ran
+    along whichever vector came first."""
     tex = ((np.arange(256) * 37) % 101).astype(np.float32).reshape(16, 16)  # not linear
     mip = ffmip.MipMap(tex, "repeat")
-    q = (np.array([(1, 0), (0, 1), (1, 3), (-1, 1)], np.float64) / 16)[None]
+    q = (np.array(corners, np.float64) / 16)[None]
     got = [float(ffmip.filter(mip, x, mode="footprint_assembly").colors[0, 0])
            for x in (q, np.roll(q, 1, 1), np.roll(q, 2, 1), np.roll(q, 3, 1), q[:, ::-1])]
     assert max(got) - min(got) < 1e-4, got
