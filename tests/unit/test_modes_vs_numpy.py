@@ -357,3 +357,48 @@ def test_footprint_assembly_matches_numpy(wrap, max_probes):
         assert r.level[k] == pytest.approx(lam, abs=1e-5)
         assert r.texels[k] <= 8 * probes
     assert int(r.path[0]) == int(ffmip.Path.FOOTPRINT_ASSEMBLY)
+
+
+@pytest.mark.parametrize("wrap_u,wrap_v", [("repeat", "clamp"), ("black", "repeat"), ("clamp", "black")])
+def test_per_axis_wrap_matches_numpy(wrap_u, wrap_v):
+    h, w = 13, 22
+    tex = random_texture(h, w, 2, seed=8)
+    mip = ffmip.MipMap(tex, wrap_u=wrap_u, wrap_v=wrap_v)
+    levels = levels_of(mip)
+    q = convex_quads(60, w, h, seed=9, size=(0.3, 8.0), centre=(-0.4, 1.4))
+    rb = ffmip.filter(mip, q, mode="bilinear")
+    rr = ffmip.filter(mip, q, mode="reference")
+    rf = ffmip.filter(mip, q, mode="ffm", weights="float")
+    for k in range(len(q)):
+        qs = R.period_shift(q[k], wrap_u, wrap_v)
+        np.testing.assert_allclose(rb.colors[k], R.bilinear(levels[0], R.footprint_center(qs), wrap_u, wrap_v),
+                                   atol=1e-6)
+        np.testing.assert_allclose(rr.colors[k], R.box_mean(levels[0], q[k], wrap_u, wrap_v), atol=2e-6)
+        np.testing.assert_allclose(rf.colors[k], R.ffm(levels, q[k], 16, "midpoint", "float", wrap_u, wrap_v)["color"],
+                                   atol=1e-5)
+
+
+@pytest.mark.parametrize("mode", ["ffm", "ffm_exact", "ffm_adaptive"])
+def test_footprints_too_large_for_any_window_fall_back_to_trilinear(mode):
+    """Path.LEVEL_FALLBACK: the window cannot hold the footprint even at the top
+    level (or ffm_exact's window would exceed 4096 cells): trilinear's result."""
+    h, w = 16, 16
+    mip = ffmip.MipMap(random_texture(h, w, 3, seed=1))
+    rng = np.random.default_rng(3)
+    c = rng.uniform(0, 1, (50, 1, 2))
+    # squares 4..60 periods wide (ffm_exact: 80..200, past its 4096-cell
+    # window); ffm_adaptive sends isotropic ones to trilinear, so 1:8 rectangles
+    size = rng.uniform(40, 100, (50, 1, 1)) if mode == "ffm_exact" else rng.uniform(2, 30, (50, 1, 1))
+    shape = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * ([8, 1] if mode == "ffm_adaptive" else [1, 1])
+    q = c + shape * size
+    r = ffmip.filter(mip, q, mode=mode)
+    tri = ffmip.filter(mip, q, mode="trilinear")
+    fb = r.path == int(ffmip.Path.LEVEL_FALLBACK)
+    assert fb.sum() > 25, np.unique(r.path)
+    assert np.array_equal(r.colors[fb], tri.colors[fb]) and np.array_equal(r.level[fb], tri.level[fb])
+
+
+def test_paper_premise_reports_invalid_corners_as_no_lookup():
+    mip = ffmip.MipMap(random_texture(16, 16, 1))
+    q = np.array([[[0.1, 0.1], [0.3, 0.1], [0.3, 0.2], [np.nan, 0.2]]])
+    assert ffmip.paper_premise(mip, q).tolist() == [2]
