@@ -174,15 +174,4 @@ inline QuadRegion quad_region(const Quad& q) {
     return r;
 }
 
-// The two corners farthest apart: where a quad has no area, the segment it
-// collapses onto.
-inline void quad_span(const Quad& q, Vec2& a, Vec2& b) {
-    double best = -1;
-    for (int i = 0; i < 4; ++i)
-        for (int k = i + 1; k < 4; ++k) {
-            const Vec2 d = q.p[k] - q.p[i];
-            if (dot(d, d) > best) best = dot(d, d), a = q.p[i], b = q.p[k];
-        }
-}
-
 }  // namespace ffmip

@@ -70,7 +70,7 @@ Snapped snap(const Quad& q0, Vec2 scale, Snapping snapping) {
             s.gy[k] = static_cast<int>(std::floor(q.p[k].y));
         }
     } else {
-        const Vec2 c = (q.p[0] + q.p[1] + q.p[2] + q.p[3]) * 0.25;
+        const Vec2 c = corner_mean(q);
         for (int k = 0; k < 4; ++k) {
             s.gx[k] = static_cast<int>(q.p[k].x < c.x ? std::floor(q.p[k].x) : std::ceil(q.p[k].x));
             s.gy[k] = static_cast<int>(q.p[k].y < c.y ? std::floor(q.p[k].y) : std::ceil(q.p[k].y));
@@ -347,11 +347,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     const Quad q = q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y);
     const QuadRegion region = quad_region(q);
     const Box box = bounds(q);
-    if (region.empty(std::max(box.hi_x - box.lo_x, box.hi_y - box.lo_y))) {
-        Vec2 a, b;
-        quad_span(q, a, b);
-        return segment_mean(mip_, p.level, a, b);
-    }
+    if (region.empty(std::max(box.hi_x - box.lo_x, box.hi_y - box.lo_y))) return edge_mean(mip_, p.level, q);
     const int x0 = static_cast<int>(std::floor(box.lo_x)), y0 = static_cast<int>(std::floor(box.lo_y));
     const int w = std::max(1, static_cast<int>(std::ceil(box.hi_x)) - x0);
     const int h = std::max(1, static_cast<int>(std::ceil(box.hi_y)) - y0);

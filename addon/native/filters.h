@@ -40,9 +40,11 @@ Sample sample_trilinear(const MipMap& mip, const Footprint& fp);
 
 // Exact box mean of level 0 over the quad; Degenerate path for zero area.
 Sample sample_reference(const MipMap& mip, const Footprint& fp);
-// Length-weighted mean of level l along segment a-b (texel coordinates of l):
-// the limit of the box mean as a quad flattens onto that segment.
-Sample segment_mean(const MipMap& mip, int l, Vec2 a, Vec2 b);
+// Length-weighted mean of level l along the quad's four edges (q in texel
+// coordinates of l): a quad with no area has collapsed onto segments, and as a
+// thin quad flattens its box mean tends to the mean along them. Points give
+// the texel they lie in.
+Sample edge_mean(const MipMap& mip, int l, const Quad& q);
 Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n);
 
 // ---- Anisotropic baselines (footprint_assembly.cpp, ewa.cpp) ------------------------

@@ -23,16 +23,16 @@ struct Footprint {
 // finite or lies beyond 2^28 level-0 texels from the origin, where texel
 // indices would come close to overflowing int.
 inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& fp) {
-    // One sum bounds every corner and turns NaN or Inf into a failed test.
-    double extent = 0;
-    for (int k = 0; k < 8; ++k) extent += std::fabs(corners[k]);
+    // Written so that NaN and Inf fail the test too.
     const Level& l0 = mip.level(0);
-    if (!(extent * std::max(l0.width, l0.height) <= double(1 << 28))) return false;
+    const double limit = double(1 << 28) / std::max(l0.width, l0.height);
+    for (int k = 0; k < 8; ++k)
+        if (!(std::fabs(corners[k]) <= limit)) return false;
     for (int k = 0; k < 4; ++k) fp.uv.p[k] = {corners[2 * k], corners[2 * k + 1]};
 
     // Shift by whole periods so the corners sit near [0, 1]: the filters then
     // work close to the origin, where float texel coordinates are exact enough.
-    const Vec2 mean = (fp.uv.p[0] + fp.uv.p[1] + fp.uv.p[2] + fp.uv.p[3]) * 0.25;
+    const Vec2 mean = corner_mean(fp.uv);
     const double su = mip.wrap_u() == Wrap::Repeat ? std::floor(mean.x) : 0.0;
     const double sv = mip.wrap_v() == Wrap::Repeat ? std::floor(mean.y) : 0.0;
     for (Vec2& c : fp.uv.p) c = {c.x - su, c.y - sv};

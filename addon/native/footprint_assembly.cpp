@@ -10,13 +10,22 @@ namespace ffmip {
 
 namespace {
 
-// The longer derivative vector; on equal lengths a fixed rule (larger |x|,
-// then larger |y|) so that relabelling the corners picks the same axis.
-Vec2 longer_axis(Vec2 a, Vec2 b, Vec2 a_uv, Vec2 b_uv) {
+// The axis the probes step along, in UV: the longer derivative vector. On
+// equal lengths a fixed rule (larger |x|, then larger |y|) so that relabelling
+// the corners picks the same axis; mirror images (equal in all three) form a
+// rhombus, whose long axis is its longer diagonal.
+Vec2 probe_axis(Vec2 a, Vec2 b, Vec2 a_uv, Vec2 b_uv, double& axis_len) {
     const double la = dot(a, a), lb = dot(b, b);
-    if (la != lb) return la > lb ? a_uv : b_uv;
-    if (std::fabs(a.x) != std::fabs(b.x)) return std::fabs(a.x) > std::fabs(b.x) ? a_uv : b_uv;
-    return std::fabs(a.y) >= std::fabs(b.y) ? a_uv : b_uv;
+    const double ax = std::fabs(a.x), bx = std::fabs(b.x), ay = std::fabs(a.y), by = std::fabs(b.y);
+    if (la == lb && ax == bx && ay == by) {
+        const Vec2 sum = a + b, diff = a - b;
+        const bool use_sum = dot(sum, sum) >= dot(diff, diff);
+        axis_len = length(use_sum ? sum : diff);
+        return use_sum ? a_uv + b_uv : a_uv - b_uv;
+    }
+    const bool use_a = la != lb ? la > lb : (ax != bx ? ax > bx : ay > by);
+    axis_len = std::sqrt(use_a ? la : lb);
+    return use_a ? a_uv : b_uv;
 }
 
 }  // namespace
@@ -24,8 +33,8 @@ Vec2 longer_axis(Vec2 a, Vec2 b, Vec2 a_uv, Vec2 b_uv) {
 Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max_probes) {
     const Vec2 s = texel_scale(mip, 0);
     const Vec2 a{fp.r1.x * s.x, fp.r1.y * s.y}, b{fp.r2.x * s.x, fp.r2.y * s.y};  // level-0 texels
-    const Vec2 axis_uv = longer_axis(a, b, fp.r1, fp.r2);
-    const double long_len = std::max(length(a), length(b));
+    double long_len;
+    const Vec2 axis_uv = probe_axis(a, b, fp.r1, fp.r2, long_len);
     // Width across the long side: the parallelogram's area over its length.
     const double width = long_len > 0 ? std::fabs(cross(a, b)) / long_len : 0.0;
 

@@ -46,18 +46,27 @@ void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) 
 
 }  // namespace
 
-Sample segment_mean(const MipMap& mip, int l, Vec2 a, Vec2 b) {
+Sample edge_mean(const MipMap& mip, int l, const Quad& q) {
     Sample r;
     r.level = static_cast<float>(l);
     r.path = Path::Degenerate;
-    const Color4 first = mip.texel(l, static_cast<int>(std::floor(a.x)), static_cast<int>(std::floor(a.y)));
-    WeightedMean mean(first);
-    walk_segment(a, b, [&](int i, int j, Vec2 p, Vec2 q) {
-        const float len = static_cast<float>(length(q - p));
-        ++r.texels;
-        if (len > 0) mean.add(mip.texel(l, i, j), len);
-    });
-    r.color = mean.weight() > 0 ? mean.mean() : first;
+    // Anchor at the corners' mean and sums in double: relabelling the corners
+    // reorders the edges, and this keeps the result the same to the last bit.
+    const Vec2 m = corner_mean(q);
+    const Color4 anchor = mip.texel(l, static_cast<int>(std::floor(m.x)), static_cast<int>(std::floor(m.y)));
+    double sum[4] = {0, 0, 0, 0}, total = 0;
+    for (int k = 0; k < 4; ++k)
+        walk_segment(q.p[k], q.p[(k + 1) % 4], [&](int i, int j, Vec2 p, Vec2 e) {
+            const double len = length(e - p);
+            ++r.texels;
+            if (!(len > 0)) return;
+            const Color4 t = mip.texel(l, i, j);
+            for (int c = 0; c < 4; ++c) sum[c] += len * (double(t.v[c]) - anchor.v[c]);
+            total += len;
+        });
+    r.color = anchor;
+    if (total > 0)
+        for (int c = 0; c < 4; ++c) r.color.v[c] = static_cast<float>(anchor.v[c] + sum[c] / total);
     return r;
 }
 
@@ -70,11 +79,7 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
         lo_x = std::min(lo_x, c.x), hi_x = std::max(hi_x, c.x);
         lo_y = std::min(lo_y, c.y), hi_y = std::max(hi_y, c.y);
     }
-    if (region.empty(std::max(hi_x - lo_x, hi_y - lo_y))) {
-        Vec2 a, b;
-        quad_span(q, a, b);
-        return segment_mean(mip, 0, a, b);
-    }
+    if (region.empty(std::max(hi_x - lo_x, hi_y - lo_y))) return edge_mean(mip, 0, q);
 
     const RowPrefix& rp = mip.row_prefix();
     const int C = rp.channels, H = rp.height;
@@ -82,6 +87,11 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
     // constant integrates to zero around a closed loop, and this keeps the
     // terms small where the quad is far from column 0.
     const int i_ref = static_cast<int>(std::floor(lo_x));
+    // The integral is of t - anchor, so a constant texture gives exactly zero
+    // (running sums of one float value are exact in double) and the mean comes
+    // back exactly as that value.
+    const Color4 anchor = mip.texel(0, static_cast<int>(std::floor(fp.center.x * s.x)),
+                                    static_cast<int>(std::floor(fp.center.y * s.y)));
     double integral[4] = {0, 0, 0, 0}, base[4], sum[4];
     Sample r;
     r.path = Path::Reference;
@@ -97,15 +107,21 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
                 ++r.texels;
                 if (dy == 0) return;
                 int row = j;
-                if (!wrap_index(row, H, mip.wrap_v())) return;  // black: nothing to integrate
-                row_sum(mip, rp, i, row, sum);
-                row_sum(mip, rp, i_ref, row, base);
-                const Color4 t = mip.texel(0, i, row);
+                Color4 t;  // zero in rows outside under black
+                if (wrap_index(row, H, mip.wrap_v())) {
+                    row_sum(mip, rp, i, row, sum);
+                    row_sum(mip, rp, i_ref, row, base);
+                    t = mip.texel(0, i, row);
+                } else {
+                    std::fill_n(sum, C, 0.0), std::fill_n(base, C, 0.0);
+                }
                 const double fx = 0.5 * (a.x + b.x) - i;
-                for (int c = 0; c < C; ++c) integral[c] += dy * (sum[c] - base[c] + t.v[c] * fx);
+                for (int c = 0; c < C; ++c)
+                    integral[c] += dy * ((sum[c] - base[c] - double(anchor.v[c]) * (i - i_ref)) +
+                                         (double(t.v[c]) - anchor.v[c]) * fx);
             });
     }
-    for (int c = 0; c < C; ++c) r.color.v[c] = static_cast<float>(integral[c] / region.area);
+    for (int c = 0; c < C; ++c) r.color.v[c] = static_cast<float>(anchor.v[c] + integral[c] / region.area);
     return r;
 }
 

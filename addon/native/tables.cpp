@@ -35,6 +35,9 @@ WeightTable build_table(const TableSpec& spec) {
         for (int j = 1; j < k; ++j)
             for (int i = 0; i < j; ++i) {
                 const Vec2 tri[3] = {spec.position(i), spec.position(j), spec.position(k)};
+                // Collinear corners cover nothing: leave exact zeros rather than
+                // the accumulation's rounding noise (positions are exact halves).
+                if (cross(tri[1] - tri[0], tri[2] - tri[0]) == 0) continue;
                 CoverageGrid grid(0, 0, spec.a, spec.b, storage);
                 grid.add_polygon(tri, 3);
                 grid.finish();

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <utility>
 
 namespace ffmip {
 
@@ -40,5 +41,20 @@ struct Quad {
         return q;
     }
 };
+
+// The mean of the corners, summed in sorted order on each axis so that it is
+// bit-identical for any starting corner or orientation (comparisons against
+// it, like integer snapping's, must not depend on labels).
+inline Vec2 corner_mean(const Quad& q) {
+    auto mean4 = [](double a, double b, double c, double d) {
+        if (a > b) std::swap(a, b);
+        if (c > d) std::swap(c, d);
+        if (a > c) std::swap(a, c);
+        if (b > d) std::swap(b, d);
+        if (b > c) std::swap(b, c);
+        return ((a + b) + (c + d)) * 0.25;
+    };
+    return {mean4(q.p[0].x, q.p[1].x, q.p[2].x, q.p[3].x), mean4(q.p[0].y, q.p[1].y, q.p[2].y, q.p[3].y)};
+}
 
 }  // namespace ffmip
