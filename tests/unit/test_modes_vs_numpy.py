@@ -402,3 +402,21 @@ def test_paper_premise_reports_invalid_corners_as_no_lookup():
     mip = ffmip.MipMap(random_texture(16, 16, 1))
     q = np.array([[[0.1, 0.1], [0.3, 0.1], [0.3, 0.2], [np.nan, 0.2]]])
     assert ffmip.paper_premise(mip, q).tolist() == [2]
+
+
+@pytest.mark.parametrize("wrap", WRAPS)
+@pytest.mark.parametrize("cap", [1.0, 4.0, 16.0])
+def test_ewa_matches_numpy(wrap, cap):
+    h, w = 48, 40
+    tex = random_texture(h, w, 2, seed=6)
+    mip = ffmip.MipMap(tex, wrap)
+    levels = levels_of(mip)
+    q = np.concatenate([parallelograms(60, w, h, size=(0.3, 6), aspect=(1, 30), seed=7, centre=(-0.2, 1.2)),
+                        convex_quads(30, w, h, seed=8)])
+    r = ffmip.filter(mip, q, mode="ewa", ewa_max_anisotropy=cap)
+    bad = []
+    for k in range(len(q)):
+        col, lam = R.ewa(levels, R.period_shift(q[k], wrap, wrap), cap, wrap, wrap)
+        if np.abs(r.colors[k] - col).max() > 2e-5 or abs(r.level[k] - lam) > 1e-5:
+            bad.append((k, r.colors[k].tolist(), col.tolist()))
+    assert not bad, f"{len(bad)} of {len(q)} differ, first {bad[0]}"
