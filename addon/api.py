@@ -73,7 +73,8 @@ class MipMap:
             raise ValueError(f"texels must be at least 1x1, got {arr.shape[:2]}")
         if arr.shape[0] > 1 << 16 or arr.shape[1] > 1 << 16:
             raise ValueError(f"texels must be at most 65536 on a side, got {arr.shape[:2]}")
-        arr = np.ascontiguousarray(arr, dtype=np.float32)
+        with np.errstate(over="ignore"):  # float64 beyond float32's range becomes Inf, refused below
+            arr = np.ascontiguousarray(arr, dtype=np.float32)
         if not np.isfinite(arr).all():
             raise ValueError("texels must all be finite (found NaN or Inf)")
         _choice("wrap", wrap, WRAPS)
