@@ -38,6 +38,13 @@ class BakeResult:
     mask: np.ndarray | None = None
 
 
+def _window_manager():
+    import bpy
+
+    wm = getattr(bpy.context, "window_manager", None)
+    return wm if wm is not None and not bpy.app.background else None
+
+
 def parse_frames(spec, scene) -> list[int]:
     """None -> [current frame]; "N"; "A-B" (inclusive); "A-B:STEP"; or
     "scene" for the scene's frame range."""
@@ -137,6 +144,9 @@ def bake_scene(
     result = BakeResult(out=out, modes=modes, frames=frame_list, stats={m: [] for m in modes})
     bar = writer.Progress(len(frame_list) * (len(modes) + 1), enabled=progress)
     frame_before = scene.frame_current
+    wm = _window_manager() if progress else None
+    if wm is not None:
+        wm.progress_begin(0, bar.total)  # Blender's own progress (the cursor), where there is a window
     try:
         for frame in frame_list:
             if scene.frame_current != frame:
@@ -159,7 +169,11 @@ def bake_scene(
                 result.files.append(writer.write_stats(out, mode, header, result.stats[mode]))
                 result.last[mode] = rgba
                 bar.step(f"frame {frame}: {mode}")
+                if wm is not None:
+                    wm.progress_update(bar.done)
     finally:
+        if wm is not None:
+            wm.progress_end()
         if scene.frame_current != frame_before:
             scene.frame_set(frame_before)
     result.files = sorted(set(result.files))

@@ -290,10 +290,10 @@ def _mesh_arrays(mesh, uv_map, owner: str):
 def _depsgraph(scene):
     if bpy.context.scene == scene:
         return bpy.context.evaluated_depsgraph_get()
-    layer = scene.view_layers[0]
-    dg = layer.depsgraph
-    dg.update()
-    return dg
+    # Another scene: evaluate it as if it were the context's.
+    layer = next((l for l in scene.view_layers if l.use), scene.view_layers[0])
+    with bpy.context.temp_override(scene=scene, view_layer=layer):
+        return bpy.context.evaluated_depsgraph_get()
 
 
 def footprints(scene, *, camera=None, objects=None, uv_map=None, image=None, threads: int = 0) -> Footprints:
@@ -328,13 +328,15 @@ def footprints(scene, *, camera=None, objects=None, uv_map=None, image=None, thr
         if ob.type != "MESH":
             continue
         name = ob.original.name
-        if inst.is_instance and inst.parent is not None and name not in index_of and inst.parent.original.name in index_of:
-            name = inst.parent.original.name  # geometry made by a target's own instancing
+        parent = inst.parent.original if inst.is_instance and inst.parent is not None else None
         if names is not None:
+            if name not in index_of and parent is not None and parent.name in index_of:
+                name = parent.name  # geometry made by a target's own instancing
             if name not in index_of:
                 continue
         else:
-            if ob.original.hide_render:
+            # An instance shows when its instancer does (its source is often hidden).
+            if (parent if parent is not None else ob.original).hide_render:
                 continue
             if name not in index_of:
                 index_of[name] = len(order)

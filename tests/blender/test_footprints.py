@@ -283,3 +283,29 @@ def test_threads_give_identical_results(scenes):
     scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
     a, b = fpm.footprints(scene, threads=1), fpm.footprints(scene, threads=3)
     assert np.array_equal(a.quads, b.quads) and np.array_equal(a.triangle, b.triangle)
+
+
+def test_scene_other_than_the_active_one(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    want = fpm.footprints(scene)
+    other = bpy.data.scenes.new("other")
+    other.render.resolution_x, other.render.resolution_y = 20, 10
+    other.render.resolution_percentage = 100
+    other.collection.objects.link(plane)
+    other.collection.objects.link(cam)
+    other.camera = cam
+    assert bpy.context.scene == scene
+    fp = fpm.footprints(other)
+    assert fp.mask.shape == (10, 20) and fp.mask.any()
+    assert fp.objects == ("plane",)
+    assert np.array_equal(fpm.footprints(scene).quads, want.quads)
+
+
+def test_hidden_for_render_is_left_out(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    blocker = scenes.grid_plane("blocker", 1.0, 1.0)
+    blocker.location = (0.3, -1.0, 1.2)
+    blocker.hide_render = True
+    bpy.context.view_layer.update()
+    fp = fpm.footprints(scene)
+    assert fp.objects == ("plane",)

@@ -1,0 +1,125 @@
+"""Speed of the Blender layer (prints medians; not a test).
+
+    python benchmarks/footprints_blender.py [--repeat 5] [--threads 0]
+
+1. footprints(): a 1920x1080 view of a 100,352-triangle terrain mesh (a
+   224 x 224 quad grid, displaced, filling the view), split into the
+   depsgraph/foreach_get gathering and the native rasteriser;
+2. the 600x600 bake of every mode of the paper's checkerboard scene
+   (python -m ffmip demo without its start-up): footprints, MipMap, all ten
+   modes, EXR + PNG + stats.json writes;
+3. the start-up it excludes: `import bpy` in a fresh interpreter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def _median(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), min(times)
+
+
+def terrain(scenes, n=224):
+    import bpy
+
+    scene = scenes.reset()
+    scenes.set_render(scene, 1920, 1080)
+    xs = np.linspace(-10, 10, n + 1)
+    X, Y = np.meshgrid(xs, xs)
+    Z = 0.4 * np.sin(1.3 * X) * np.cos(0.9 * Y) + 0.15 * np.sin(3.1 * X + 2.0 * Y)
+    verts = np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+    k = (np.arange(n)[None, :] + (n + 1) * np.arange(n)[:, None]).ravel()
+    faces = np.column_stack([k, k + 1, k + n + 2, k + n + 1])
+    me = bpy.data.meshes.new("terrain")
+    me.vertices.add(len(verts))
+    me.vertices.foreach_set("co", verts.astype(np.float32).ravel())
+    me.loops.add(faces.size)
+    me.loops.foreach_set("vertex_index", faces.astype(np.int32).ravel())
+    me.polygons.add(len(faces))
+    me.polygons.foreach_set("loop_start", np.arange(0, faces.size, 4, dtype=np.int32))
+    if "loop_total" in me.polygons[0].bl_rna.properties and not me.polygons[0].bl_rna.properties["loop_total"].is_readonly:
+        me.polygons.foreach_set("loop_total", np.full(len(faces), 4, np.int32))
+    uv = me.uv_layers.new(name="UVMap")
+    corner = verts[faces.ravel(), :2] / 20 + 0.5
+    uv.data.foreach_set("uv", (corner * 8).astype(np.float32).ravel())
+    me.update()
+    me.validate()
+    ob = bpy.data.objects.new("terrain", me)
+    scene.collection.objects.link(ob)
+    scenes.add_camera(location=(0, -11, 4.5), rotation=(math.radians(62), 0, 0), lens=24.0, clip=(0.01, 200))
+    bpy.context.view_layer.update()
+    return scene
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=5)
+    p.add_argument("--threads", type=int, default=0)
+    args = p.parse_args()
+
+    import os
+
+    import bpy
+
+    import ffmip
+    from ffmip import _native
+    from ffmip.blender import bake, footprints as fpm, scenes
+
+    print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, {os.cpu_count()} CPUs, ffmip {ffmip.__version__}")
+
+    # 1. Footprints.
+    scene = terrain(scenes)
+    fp = fpm.footprints(scene, threads=args.threads)
+    print(f"\n1920x1080 view, {fp.triangles} triangles, {fp.mask.mean():.0%} of pixels see the mesh")
+    total, best = _median(lambda: fpm.footprints(scene, threads=args.threads), args.repeat)
+    # The rasteriser alone, on the same triangles and camera.
+    dg = bpy.context.evaluated_depsgraph_get()
+    rays = fpm.camera_rays(scene, None, dg)
+    ob = bpy.data.objects["terrain"].evaluated_get(dg)
+    P, U = fpm._mesh_arrays(ob.data, None, "terrain")
+    m = rays.world_to_camera @ np.array(ob.matrix_world, float)
+    P = np.ascontiguousarray(P @ m[:3, :3].T + m[:3, 3])
+    O = np.zeros(len(P), np.int32)
+    raster, _ = _median(lambda: _native.rasterize(rays.width, rays.height, rays.rays, rays.projection, rays.clip_start,
+                                                  rays.clip_end, P, U, O, args.threads), args.repeat)
+    print(f"  footprints() median {total:.3f} s (best {best:.3f} s); native rasteriser alone {raster:.3f} s")
+
+    # 2. The demo's bake.
+    scene = scenes.checkerboard()
+    with tempfile.TemporaryDirectory() as tmp:
+        def run():
+            bake.bake_scene(scene, out=tmp, image="checkerboard", modes="all", threads=args.threads, progress=False)
+
+        run()  # tables built and cached once
+        res = bake.bake_scene(scene, out=tmp, image="checkerboard", modes="all", threads=args.threads, progress=False)
+        t_bake, best = _median(run, max(1, args.repeat // 2))
+    print(f"\n600x600 checkerboard bake, all {len(ffmip.MODES)} modes, {int(res.mask.sum())} pixels: "
+          f"median {t_bake:.2f} s (best {best:.2f} s)")
+    for mode in res.modes:
+        st = res.stats[mode][-1]["timing"]
+        print(f"  {mode:<20} {st['filter_s'] * 1000:8.1f} ms")
+    print(f"  footprints           {res.stats['ffm'][-1]['timing']['footprints_s'] * 1000:8.1f} ms")
+
+    # 3. Start-up, for scale.
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import bpy"], check=True)
+    print(f"\nstart-up excluded above: `import bpy` in a fresh interpreter {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
