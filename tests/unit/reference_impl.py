@@ -151,7 +151,7 @@ def footprint_center(q) -> np.ndarray:
     p = np.asarray(q, np.float64)
     d1, d2 = p[2] - p[0], p[3] - p[1]
     den = cross(d1, d2)
-    c = (p[0] + p[1] + p[2] + p[3]) * 0.25
+    c = corner_mean(p)
     if den != 0:
         t = cross(p[1] - p[0], d2) / den
         s = cross(p[1] - p[0], d1) / den
@@ -286,9 +286,20 @@ def ceil_log2(x: float) -> int:
     return e - 1 if m == 0.5 else e
 
 
+def corner_mean(q) -> np.ndarray:
+    """Mean of the corners summed in sorted order per axis, ((a + b) + (c + d)) / 4,
+    so that it does not depend on the corners' labels (vec2.h)."""
+    p = np.asarray(q, np.float64)
+    out = []
+    for axis in (0, 1):
+        a, b, c, d = sorted(float(v) for v in p[:, axis])
+        out.append(((a + b) + (c + d)) * 0.25)
+    return np.array(out)
+
+
 def period_shift(q, wrap_u: str, wrap_v: str) -> np.ndarray:
     p = np.asarray(q, np.float64).copy()
-    mean = (p[0] + p[1] + p[2] + p[3]) * 0.25
+    mean = corner_mean(p)
     if wrap_u == "repeat":
         p[:, 0] -= floor(mean[0])
     if wrap_v == "repeat":
@@ -310,7 +321,7 @@ def snap(qt, snapping: str, a: int, b: int, tie: str = "right_top"):
             gy = [math.ceil(y) - 1 for _, y in qt]
         extra = 1
     else:
-        c = (qt[0] + qt[1] + qt[2] + qt[3]) * 0.25
+        c = corner_mean(qt)
         gx = [floor(x) if x < c[0] else math.ceil(x) for x, _ in qt]
         gy = [floor(y) if y < c[1] else math.ceil(y) for _, y in qt]
         extra = 0
@@ -458,13 +469,20 @@ def footprint_assembly(levels, q, max_probes=16, wrap_u="repeat", wrap_v="repeat
     r1, r2 = derivatives(q)
     a, b = r1 * [w0, h0], r2 * [w0, h0]
     la, lb = a @ a, b @ b
-    if la != lb:
-        axis = r1 if la > lb else r2
-    elif abs(a[0]) != abs(b[0]):
-        axis = r1 if abs(a[0]) > abs(b[0]) else r2
+    if la == lb and abs(a[0]) == abs(b[0]) and abs(a[1]) == abs(b[1]):
+        # mirror images: a rhombus, whose long axis is its longer diagonal
+        use_sum = (a + b) @ (a + b) >= (a - b) @ (a - b)
+        axis = r1 + r2 if use_sum else r1 - r2
+        long_len = math.sqrt((a + b) @ (a + b)) if use_sum else math.sqrt((a - b) @ (a - b))
     else:
-        axis = r1 if abs(a[1]) >= abs(b[1]) else r2
-    long_len = max(math.sqrt(la), math.sqrt(lb))
+        if la != lb:
+            use_a = la > lb
+        elif abs(a[0]) != abs(b[0]):
+            use_a = abs(a[0]) > abs(b[0])
+        else:
+            use_a = abs(a[1]) > abs(b[1])
+        axis = r1 if use_a else r2
+        long_len = math.sqrt(la if use_a else lb)
     width = abs(cross(a, b)) / long_len if long_len > 0 else 0.0
     probes = 1
     if width > 0 and long_len > width:
@@ -540,3 +558,36 @@ def ewa(levels, q, max_anisotropy=16.0, wrap_u="repeat", wrap_v="repeat"):
     if f == 0 or l + 1 >= len(levels):
         return fine, lam
     return fine * (1 - f) + _ewa_level(levels[l + 1], c, major, minor, wrap_u, wrap_v) * f, lam
+
+
+# ---- Zero-area footprints (reference.cpp's edge_mean) -----------------------------------
+
+
+def edge_mean(level, q_texels, wrap_u="repeat", wrap_v="repeat"):
+    """Length-weighted mean of the texels along the quad's four edges (level
+    texel coordinates); a quad that is a point gives the texel it lies in."""
+    p = np.asarray(q_texels, np.float64)
+    acc, total = 0.0, 0.0
+    for k in range(4):
+        a, b = p[k], p[(k + 1) % 4]
+        d = b - a
+        ts = {0.0, 1.0}
+        for axis in (0, 1):
+            if d[axis] != 0:
+                lo, hi = sorted((a[axis], b[axis]))
+                for g in range(math.ceil(lo), floor(hi) + 1):
+                    t = (g - a[axis]) / d[axis]
+                    if 0 < t < 1:
+                        ts.add(t)
+        ts = sorted(ts)
+        for t0, t1 in zip(ts, ts[1:]):
+            seg = math.hypot(*(d * (t1 - t0)))
+            if seg <= 0:
+                continue
+            m = a + d * (0.5 * (t0 + t1))
+            acc = acc + seg * texel(level, floor(m[0]), floor(m[1]), wrap_u, wrap_v)
+            total += seg
+    if total == 0:
+        m = corner_mean(p)
+        return texel(level, floor(m[0]), floor(m[1]), wrap_u, wrap_v)
+    return acc / total

@@ -106,6 +106,30 @@ def test_zero_area_footprints_are_handled_as_documented(mode):
     np.testing.assert_allclose(r.colors[0], want, atol=1e-6)
 
 
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "black"])
+def test_reference_of_zero_area_quads_is_the_mean_along_their_edges(wrap):
+    """reference.cpp: a quad with no area is the length-weighted mean along its
+    four edges (collinear quads, V shapes, points)."""
+    h, w = 16, 20
+    tex = random_texture(h, w, 3, seed=5)
+    mip = ffmip.MipMap(tex, wrap)
+    rng = np.random.default_rng(8)
+    quads = []
+    for _ in range(30):
+        a, d = rng.uniform(-3, 23, 2), rng.normal(0, 6, 2)
+        quads.append([a, a + d * rng.uniform(0, 1), a + d, a + d * rng.uniform(-0.5, 1.5)])  # collinear
+        b = rng.uniform(-3, 23, 2)
+        quads.append([a, b, a, a + d])  # V: corners 0 and 2 coincide
+        quads.append([a, a, a, a])  # point
+    quads.append([(2.5, 10.5), (2.5, 2.5), (2.5, 10.5), (10.5, 6.5)])
+    q = np.array(quads, np.float64)
+    r = ffmip.filter(mip, q / [w, h], mode="reference")
+    assert (r.path == int(P.DEGENERATE)).all()
+    for k in range(len(q)):
+        np.testing.assert_allclose(r.colors[k], R.edge_mean(tex, R.period_shift(q[k] / [w, h], wrap, wrap) * [w, h],
+                                                            wrap, wrap), atol=2e-6)
+
+
 @pytest.mark.parametrize("mode", ALL_MODES)
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_corners_give_zero_and_invalid(mode, bad):

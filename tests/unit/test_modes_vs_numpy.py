@@ -348,8 +348,14 @@ def test_footprint_assembly_matches_numpy(wrap, max_probes):
     tex = random_texture(h, w, 2, seed=5)
     mip = ffmip.MipMap(tex, wrap)
     levels = levels_of(mip)
+    rng = np.random.default_rng(6)
+    kites = []  # mirror-image derivative vectors (w, m) and (-w, m): the rhombus tie
+    for _ in range(30):
+        c = rng.integers(0, 64, 2) / 2
+        hw, lo, hi = rng.integers(1, 16, 3) / 4
+        kites.append(c + np.array([(0, -lo), (hw, 0), (0, hi), (-hw, 0)]))
     q = np.concatenate([parallelograms(100, w, h, size=(0.5, 8), aspect=(1, 20), seed=4, centre=(-0.2, 1.2)),
-                        convex_quads(60, w, h, seed=5)])
+                        convex_quads(60, w, h, seed=5), np.array(kites) / [w, h]])
     r = ffmip.filter(mip, q, mode="footprint_assembly", fa_max_probes=max_probes)
     for k in range(len(q)):
         col, lam, probes = R.footprint_assembly(levels, R.period_shift(q[k], wrap, wrap), max_probes, wrap, wrap)
