@@ -24,14 +24,15 @@ TOL = 2e-5
 TEXTURES = {}
 
 
-def _mip(key):
-    if key not in TEXTURES:
+def _mip(key, wrap="repeat"):
+    if (key, wrap) not in TEXTURES:
         h, w, c = key
-        TEXTURES[key] = ffmip.MipMap(random_texture(h, w, c, seed=h + w), "repeat")
-    return TEXTURES[key]
+        TEXTURES[key, wrap] = ffmip.MipMap(random_texture(h, w, c, seed=h + w), wrap)
+    return TEXTURES[key, wrap]
 
 
-tex_keys = st.sampled_from([(16, 16, 3), (37, 29, 1), (3, 5, 2), (64, 48, 4)])
+tex_keys = st.sampled_from([(16, 16, 3), (37, 29, 1), (3, 5, 2), (64, 48, 4), (1, 1, 2)])
+wraps = st.sampled_from(["repeat", "clamp", "black"])
 seeds = st.integers(0, 2**31 - 1)
 lattice_quads = st.lists(st.tuples(st.integers(-40, 80), st.integers(-40, 80)), min_size=4, max_size=4)
 
@@ -56,7 +57,13 @@ def _near_grid(q, mip):
 EWA_LUT_TOL = 0.02
 
 
-def _compare(mode, a, b, mask=None, tol=TOL):
+def _compare(mode, a, b, mask=None, tol=TOL, touch=False):
+    if touch and mode in LABEL_EXACT:
+        # the trilinear fallback samples at the centre (see CENTRE_MODES)
+        fb = int(ffmip.Path.LEVEL_FALLBACK)
+        keep = (a.path != fb) & (b.path != fb)
+        a = type(a)(a.colors[keep], a.level[keep], a.texels[keep], a.path[keep])
+        b = type(b)(b.colors[keep], b.level[keep], b.texels[keep], b.path[keep])
     if mode in LABEL_EXACT:
         assert same_bits(a.colors, b.colors) and same_bits(a.level, b.level)
         assert same_bits(a.texels, b.texels) and same_bits(a.path, b.path)
@@ -71,40 +78,41 @@ def _compare(mode, a, b, mask=None, tol=TOL):
         assert not bad.any(), (mode, np.nonzero(bad)[0][:5], ca[bad][:3], cb[bad][:3])
 
 
-def _check_relabel(mip, q, mode, tol=TOL):
+def _check_relabel(mip, q, mode, tol=TOL, touch=False):
     mask = _near_grid(q, mip) if mode == "nearest" else None
     for kw in _opts(mode):
         base = ffmip.filter(mip, q, mode=mode, **kw)
         for s in (1, 2, 3):
-            _compare(mode, base, ffmip.filter(mip, np.roll(q, s, axis=1), mode=mode, **kw), mask, tol)
-        _compare(mode, base, ffmip.filter(mip, q[:, [0, 3, 2, 1]], mode=mode, **kw), mask, tol)
-        _compare(mode, base, ffmip.filter(mip, q[:, ::-1], mode=mode, **kw), mask, tol)
+            _compare(mode, base, ffmip.filter(mip, np.roll(q, s, axis=1), mode=mode, **kw), mask, tol, touch)
+        _compare(mode, base, ffmip.filter(mip, q[:, [0, 3, 2, 1]], mode=mode, **kw), mask, tol, touch)
+        _compare(mode, base, ffmip.filter(mip, q[:, ::-1], mode=mode, **kw), mask, tol, touch)
 
 
 @pytest.mark.parametrize("mode", ALL_MODES)
 @settings(max_examples=15)
-@given(key=tex_keys, seed=seeds)
-def test_corner_order_and_orientation_random_quads(mode, key, seed):
-    mip = _mip(key)
+@given(key=tex_keys, seed=seeds, wrap=wraps)
+def test_corner_order_and_orientation_random_quads(mode, key, seed, wrap):
+    mip = _mip(key, wrap)
     h, w, _ = key
     _check_relabel(mip, mixed_quads(30, w, h, seed=seed), mode)
 
 
 @pytest.mark.parametrize("mode", ALL_MODES)
 @settings(max_examples=80)
-@given(key=tex_keys, corners=lattice_quads, denom=st.sampled_from([1, 2, 4, 8]))
-@example(key=(64, 48, 4), corners=[(3, 1), (13, -17), (31, 0), (77, 0)], denom=1)  # found by hypothesis
-@example(key=(16, 16, 3), corners=[(-30, 56), (-30, -30), (-30, 56), (45, 13)], denom=1)  # found by hypothesis
-@example(key=(16, 16, 3), corners=[(1, 0), (0, 1), (1, 3), (-1, 1)], denom=1)  # found by hypothesis
-def test_corner_order_and_orientation_lattice_quads(mode, key, corners, denom):
+@given(key=tex_keys, corners=lattice_quads, denom=st.sampled_from([1, 2, 4, 8]), wrap=wraps)
+@example(key=(64, 48, 4), corners=[(3, 1), (13, -17), (31, 0), (77, 0)], denom=1, wrap="repeat")  # found by hypothesis
+@example(key=(16, 16, 3), corners=[(-30, 56), (-30, -30), (-30, 56), (45, 13)], denom=1, wrap="repeat")  # found by hypothesis
+@example(key=(16, 16, 3), corners=[(1, 0), (0, 1), (1, 3), (-1, 1)], denom=1, wrap="repeat")  # found by hypothesis
+@example(key=(16, 16, 3), corners=[(-1, 1), (0, 0), (-1, -1), (-8, 0)], denom=1, wrap="repeat")  # found by hypothesis
+def test_corner_order_and_orientation_lattice_quads(mode, key, corners, denom, wrap):
     """Corners on a texel lattice (grid lines, coincident and collinear corners
     are common): the tie rules must not depend on labels either."""
-    mip = _mip(key)
+    mip = _mip(key, wrap)
     h, w, _ = key
     if mode in CENTRE_MODES:
         hypothesis.assume(not _diagonal_touches_corner(corners))
     q = (np.array(corners, np.float64) / denom / [w, h])[None]
-    _check_relabel(mip, q, mode, tol=EWA_LUT_TOL if mode == "ewa" else TOL)
+    _check_relabel(mip, q, mode, tol=EWA_LUT_TOL if mode == "ewa" else TOL, touch=_diagonal_touches_corner(corners))
 
 
 # Modes that sample at the footprint's centre: where the diagonals cross, or the
@@ -215,3 +223,17 @@ def test_footprint_assembly_axis_tie_does_not_depend_on_labels(corners):
     got = [float(ffmip.filter(mip, x, mode="footprint_assembly").colors[0, 0])
            for x in (q, np.roll(q, 1, 1), np.roll(q, 2, 1), np.roll(q, 3, 1), q[:, ::-1])]
     assert max(got) - min(got) < 1e-4, got
+
+
+def test_two_window_split_tie_does_not_depend_on_labels():
+    """Minimal case found by hypothesis: an arrow-head kite (-1, 1), (0, 0),
+    (-1, -1), (-8, 0) texels has mirror-image derivative vectors (4, -1) and
+    (-4, -1); ffm_adaptive's tie rule for which pair of edges to cut (Fig. 6's
+    two windows) then picks a different cut for different starting corners."""
+    mip = ffmip.MipMap(random_texture(16, 16, 3, seed=32), "repeat")
+    q = (np.array([(-1, 1), (0, 0), (-1, -1), (-8, 0)], np.float64) / 16)[None]
+    got = [ffmip.filter(mip, x, mode="ffm_adaptive", M=8) for x in
+           (q, np.roll(q, 1, 1), np.roll(q, 2, 1), np.roll(q, 3, 1), q[:, ::-1])]
+    assert all(int(r.path[0]) == int(ffmip.Path.FFM_TWO_WINDOWS) for r in got)
+    cols = np.array([r.colors[0] for r in got])
+    assert np.abs(cols - cols[0]).max() < 2e-5, cols
