@@ -1,9 +1,7 @@
 """Tests of the Blender layer; they need the bpy module (pip install bpy) and
-are skipped without it."""
+are skipped without it (each module skips itself)."""
 
 import pytest
-
-pytest.importorskip("bpy")
 
 
 @pytest.fixture

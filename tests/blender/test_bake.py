@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-import bpy
+bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
 import ffmip
 from ffmip import bake as writer

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-import bpy
+bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
 from ffmip.blender import footprints as fpm
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import bpy
+bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
 from ffmip import synthetic
 from ffmip.blender import footprints as fpm
