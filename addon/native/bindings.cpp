@@ -109,17 +109,18 @@ py::array table_weights(int M, Snapping snapping, int a, int b, bool bytes, bool
 
 py::dict paper_structure(int M, Snapping snapping, int a, int b) {
     const TableSpec spec = spec_of(M, snapping, a, b);
-    size_t stage[3], w;
+    size_t stage[3], w, pointers;
     {
         py::gil_scoped_release release;
         const WeightTable t = build_table(spec);
         const PaperStructure ps = build_paper_structure(t);
         stage[0] = ps.stage1.size(), stage[1] = ps.stage2.size(), stage[2] = ps.stage3.size();
         w = ps.W.size();
+        pointers = ps.pointers();
     }
     py::dict d;
     d["weights"] = w;
-    d["pointers"] = stage[0] + stage[1] + stage[2];
+    d["pointers"] = pointers;
     d["stage_pointers"] = py::make_tuple(stage[0], stage[1], stage[2]);
     return d;
 }

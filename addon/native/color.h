@@ -14,10 +14,6 @@ struct Color4 {
         return {{v[0] - o.v[0], v[1] - o.v[1], v[2] - o.v[2], v[3] - o.v[3]}};
     }
     Color4 operator*(float s) const { return {{v[0] * s, v[1] * s, v[2] * s, v[3] * s}}; }
-    Color4& operator+=(const Color4& o) {
-        for (int c = 0; c < 4; ++c) v[c] += o.v[c];
-        return *this;
-    }
     void add_scaled(const Color4& o, float s) {
         for (int c = 0; c < 4; ++c) v[c] += o.v[c] * s;
     }

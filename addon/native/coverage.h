@@ -68,11 +68,6 @@ class CoverageGrid {
         acc_.assign(static_cast<size_t>(w + 1) * h, 0.0);
     }
 
-    int width() const { return w_; }
-    int height() const { return h_; }
-    int x0() const { return x0_; }
-    int y0() const { return y0_; }
-
     // Adds a closed polygon of n vertices; orientation does not matter.
     void add_polygon(const Vec2* v, int n) {
         double area2 = 0;

@@ -52,7 +52,6 @@ struct TableSpec {
         const int ix = p % grid_w(), iy = p / grid_w();
         return ix == 0 || iy == 0 || ix == grid_w() - 1 || iy == grid_h() - 1;
     }
-    int border_positions() const { return 2 * (grid_w() + grid_h()) - 4; }
 };
 
 // Index of the sorted triple i < j < k in the combinatorial number system:
