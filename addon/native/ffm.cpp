@@ -312,13 +312,22 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
         // Two windows (Fig. 6): halves cut across the longer pair of edges, each
         // filtered with its own M-texel window, when that reaches a finer level.
         const Vec2* p = q0.p;
+        // Midpoints as (a + b) / 2, the same bits whichever corner comes first.
+        const Vec2 m01 = (p[0] + p[1]) * 0.5, m32 = (p[3] + p[2]) * 0.5;
+        const Vec2 m12 = (p[1] + p[2]) * 0.5, m03 = (p[0] + p[3]) * 0.5;
+        // On equal lengths (mirror-image derivatives) the cut whose sorted
+        // midpoint pair comes first (x, then y), so labels do not decide.
+        auto before = [](Vec2 u, Vec2 v) { return u.x != v.x ? u.x < v.x : u.y < v.y; };
+        auto pair_before = [&](Vec2 a1, Vec2 a2, Vec2 b1, Vec2 b2) {
+            if (before(a2, a1)) std::swap(a1, a2);
+            if (before(b2, b1)) std::swap(b1, b2);
+            return a1 == b1 ? before(a2, b2) : before(a1, b1);
+        };
         Quad h[2];
-        if (la > lb || (la == lb && std::min(p[0].x + p[1].x, p[3].x + p[2].x) <= std::min(p[1].x + p[2].x, p[0].x + p[3].x))) {
-            const Vec2 m01 = lerp(p[0], p[1], 0.5), m32 = lerp(p[3], p[2], 0.5);
+        if (la != lb ? la > lb : !pair_before(m12, m03, m01, m32)) {
             h[0] = {{p[0], m01, m32, p[3]}};
             h[1] = {{m01, p[1], p[2], m32}};
         } else {
-            const Vec2 m12 = lerp(p[1], p[2], 0.5), m03 = lerp(p[0], p[3], 0.5);
             h[0] = {{p[0], p[1], m12, m03}};
             h[1] = {{m03, m12, p[2], p[3]}};
         }
