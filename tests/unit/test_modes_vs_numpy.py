@@ -426,3 +426,40 @@ def test_ewa_matches_numpy(wrap, cap):
         if np.abs(r.colors[k] - col).max() > 2e-5 or abs(r.level[k] - lam) > 1e-5:
             bad.append((k, r.colors[k].tolist(), col.tolist()))
     assert not bad, f"{len(bad)} of {len(q)} differ, first {bad[0]}"
+
+
+# ---- FFM on lattice corners (grid lines, coincident and collinear corners) ------------
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_LATTICE_MIPS = {}
+
+
+def _lattice_mip(h, w, wrap):
+    if (h, w, wrap) not in _LATTICE_MIPS:
+        _LATTICE_MIPS[h, w, wrap] = ffmip.MipMap(random_texture(h, w, 2, seed=h * w), wrap)
+    return _LATTICE_MIPS[h, w, wrap]
+
+
+@settings(max_examples=150)
+@given(corners=st.lists(st.tuples(st.integers(-20, 60), st.integers(-20, 60)), min_size=4, max_size=4),
+       denom=st.sampled_from([1, 2, 4]), M=st.sampled_from([8, 16, 32, 64]),
+       snapping=st.sampled_from(["midpoint", "integer"]), tex=st.sampled_from([(16, 16), (24, 40), (3, 5)]),
+       wrap=st.sampled_from(["repeat", "clamp", "black"]))
+def test_ffm_and_ffm_exact_match_numpy_on_lattice_corners(corners, denom, M, snapping, tex, wrap):
+    h, w = tex
+    mip = _lattice_mip(h, w, wrap)
+    levels = levels_of(mip)
+    q = np.array(corners, np.float64) / denom / [w, h]
+    r = ffmip.filter(mip, q[None], mode="ffm", M=M, snapping=snapping, weights="float")
+    d = R.ffm(levels, q, M, snapping, "float", wrap, wrap)
+    assert ffmip.Path(int(r.path[0])).name == d["path"]
+    assert r.level[0] == pytest.approx(d["level"], abs=1e-5)
+    np.testing.assert_allclose(r.colors[0], d["color"], atol=1e-5)
+    qt = R.period_shift(q, wrap, wrap) * [w, h]
+    if R.polygon_area(qt) > 0 and len(R.quad_lobes(qt)) == 1:
+        e = ffmip.filter(mip, q[None], mode="ffm_exact", M=M)
+        de = R.ffm_exact(levels, q, M, "eq11", wrap, wrap)
+        if de is not None:
+            np.testing.assert_allclose(e.colors[0], de[0], atol=2e-5)
