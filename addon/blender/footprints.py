@@ -342,6 +342,8 @@ def footprints(scene, *, camera=None, objects=None, uv_map=None, image=None, thr
                 index_of[name] = len(order)
                 order.append(name)
         mesh = ob.data
+        if mesh is None or len(mesh.polygons) == 0:
+            continue  # e.g. a geometry-nodes object whose output is only instances
         key = (mesh.as_pointer(), uv_map)
         if key not in cache:
             cache[key] = _mesh_arrays(mesh, uv_map, name)

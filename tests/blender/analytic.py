@@ -60,16 +60,16 @@ def pixel_rays(cam_obj, width, height, x, y, ax=1.0, ay=1.0):
     return o @ pose[:3, :3].T + pose[:3, 3], d @ pose[:3, :3].T
 
 
-def plane_uv_map(ob):
+def plane_uv_map(ob, uv_map=None):
     """(C, A, B): world point C where UV is (0, 0) and the world vectors A, B
     per unit u and v, for a planar mesh with UV affine in position (from its
-    first triangle)."""
+    first triangle); ``uv_map`` by name, default the active render map."""
     me = ob.data
     me.calc_loop_triangles()
     tri = me.loop_triangles[0]
     mw = np.array(ob.matrix_world, float)
     P = np.array([tuple(me.vertices[v].co) for v in tri.vertices], float) @ mw[:3, :3].T + mw[:3, 3]
-    uvl = next(l for l in me.uv_layers if l.active_render)
+    uvl = me.uv_layers[uv_map] if uv_map else next(l for l in me.uv_layers if l.active_render)
     U = np.array([tuple(uvl.data[k].uv) for k in tri.loops], float)
     # P_i = C + U_i[0] A + U_i[1] B for the three corners.
     M = np.column_stack([np.ones(3), U])
@@ -77,10 +77,9 @@ def plane_uv_map(ob):
     return sol[0], sol[1], sol[2]
 
 
-def corner_uvs(cam_obj, plane, width, height, ax=1.0, ay=1.0):
-    """(H, W, 4, 2) UV of every pixel's corners on the (infinite) plane, and
-    (H, W) the centre rays' distance parameter (inf where it misses)."""
-    C, A, B = plane_uv_map(plane)
+def corner_uvs(cam_obj, plane, width, height, ax=1.0, ay=1.0, uv_map=None):
+    """(H, W, 4, 2) UV of every pixel's corners on the (infinite) plane."""
+    C, A, B = plane_uv_map(plane, uv_map)
     xs, ys = np.meshgrid(np.arange(width + 1), np.arange(height + 1))
     o, d = pixel_rays(cam_obj, width, height, xs, ys, ax, ay)
     n = np.cross(A, B)

@@ -309,3 +309,80 @@ def test_hidden_for_render_is_left_out(scenes):
     bpy.context.view_layer.update()
     fp = fpm.footprints(scene)
     assert fp.objects == ("plane",)
+
+
+def test_named_uv_map(scenes):
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    second = plane.data.uv_layers.new(name="second")
+    uv = np.empty(2 * len(plane.data.loops), np.float32)
+    plane.data.uv_layers["UVMap"].data.foreach_get("uv", uv)
+    uv = uv.reshape(-1, 2) @ np.array([[0.0, 2.0], [-3.0, 0.0]], np.float32) + np.float32(0.25)  # rotated, scaled
+    second.data.foreach_set("uv", uv.ravel())
+    assert not second.active_render
+    default, named = fpm.footprints(scene), fpm.footprints(scene, uv_map="second")
+    inside = named.mask & ~named.clipped
+    for fp, name in ((default, "UVMap"), (named, "second")):
+        truth = analytic.corner_uvs(cam, plane, 40, 30, uv_map=name)
+        assert np.abs(fp.quads[inside] - truth[inside]).max() < 1e-5 * (1 + np.abs(truth[inside]).max())
+    assert np.abs(default.quads[inside] - named.quads[inside]).max() > 0.5
+
+
+def test_scaled_and_parented_camera(scenes):
+    """Camera scale does not change the view; a parent's transform does."""
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (40, 30, 100), (1.0, 1.0))
+    before = fpm.footprints(scene)
+    cam.scale = (2.0, 0.5, 3.0)
+    bpy.context.view_layer.update()
+    assert np.abs(fpm.footprints(scene).quads - before.quads).max() < 1e-5
+    rig = bpy.data.objects.new("rig", None)
+    scene.collection.objects.link(rig)
+    rig.scale = (1.5, 1.5, 1.5)
+    rig.rotation_euler = (0.0, 0.0, 0.1)
+    cam.scale = (1.0, 1.0, 1.0)
+    cam.parent = rig
+    bpy.context.view_layer.update()
+    fp = fpm.footprints(scene)
+    truth = analytic.corner_uvs(cam, plane, 40, 30)
+    inside = fp.mask & ~fp.clipped
+    assert inside.sum() > 100 and np.abs(fp.quads[inside] - truth[inside]).max() < 1e-6
+    assert np.abs(fp.uv[fp.mask & before.mask] - before.uv[fp.mask & before.mask]).max() > 0.05
+
+
+def test_geometry_nodes_instances(scenes):
+    """A geometry-nodes modifier instancing a hidden plane on two points: the
+    instances count as the modifier's object, each at its own place."""
+    scene = bpy.context.scene
+    scenes.set_render(scene, 48, 24)
+    tile = scenes.grid_plane("tile", 1.0, 1.0)
+    tile.hide_render = True
+    tile.location = (0, 0, -5)
+    host = scenes.grid_plane("host", 0.1, 0.1)
+    ng = bpy.data.node_groups.new("scatter", "GeometryNodeTree")
+    ng.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    ng.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    out = ng.nodes.new("NodeGroupOutput")
+    line = ng.nodes.new("GeometryNodeMeshLine")
+    line.inputs["Count"].default_value = 2
+    line.inputs["Offset"].default_value = (1.4, 0, 0)
+    info = ng.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = tile
+    inst = ng.nodes.new("GeometryNodeInstanceOnPoints")
+    ng.links.new(line.outputs["Mesh"], inst.inputs["Points"])
+    ng.links.new(info.outputs["Geometry"], inst.inputs["Instance"])
+    ng.links.new(inst.outputs["Instances"], out.inputs[0])
+    host.modifiers.new("gn", "NODES").node_group = ng
+    host.location = (-0.7, 0, 0)
+    cam = scenes.add_camera(location=(0, -2.5, 2.5), rotation=(math.radians(45), 0, 0), lens=30.0)
+    bpy.context.view_layer.update()
+    fp = fpm.footprints(scene)
+    assert fp.objects == ("host",) and fp.triangles == 4  # the hidden source is left out
+    assert np.array_equal(fpm.footprints(scene, objects=["host"]).quads, fp.quads)
+    for k, x in enumerate((-0.7, 0.7)):
+        proxy = scenes.grid_plane(f"proxy{k}", 1.0, 1.0, scene=scene)
+        proxy.location = (x, 0, 0)
+        bpy.context.view_layer.update()
+        truth = analytic.corner_uvs(cam, proxy, 48, 24)
+        sel = fp.mask & ~fp.clipped & (fp.triangle // 2 == k)
+        assert sel.sum() > 30
+        assert np.abs(fp.quads[sel] - truth[sel]).max() < 1e-6
+        bpy.data.objects.remove(proxy)
