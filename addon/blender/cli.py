@@ -22,9 +22,9 @@ DEMO_DEFAULT_OUT = "ffmip-demo"
 
 def _bake_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("blend", nargs="?", help="the .blend file to open (default: the file already open in Blender)")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--image", help="name of the scene's image to filter (its materials pick the target objects)")
-    src.add_argument("--image-file", help="a texture file instead (read with OpenImageIO)")
+    p.add_argument("--image", help="name of the scene's image to filter (its materials pick the target objects)")
+    p.add_argument("--image-file", help="read the texture from this file with OpenImageIO instead (with --image, "
+                   "that image still picks the objects and the wrap)")
     p.add_argument("--colorspace", default="auto", choices=("auto", "srgb", "linear"),
                    help="colour space of --image-file (default: auto, from the file)")
     p.add_argument("--modes", default="all", help=f"comma-separated modes or 'all' (default): {','.join(api.MODES)}")
@@ -84,9 +84,11 @@ def _import_bpy():
 
 
 def run_bake(args) -> int:
+    if not (args.image or args.image_file):
+        raise writer.BakeError("give the texture: --image NAME (an image in the .blend) or --image-file PATH")
+    bpy = _import_bpy()
     from . import bake
 
-    bpy = _import_bpy()
     if args.blend:
         path = Path(args.blend)
         if not path.is_file():

@@ -178,6 +178,12 @@ def test_bake_from_image_file(scenes, tmp_path):
     fp = fpm.footprints(scene)
     want = ffmip.filter(ffmip.MipMap(tex[..., :3]), fp.quads[fp.mask], "bilinear").colors
     assert np.array_equal(res.last["bilinear"][fp.mask, :3], want)
+    # The scene's image picks the objects, the file gives the texels.
+    both = bake.bake_scene(scene, out=tmp_path / "p", image="checkerboard", image_file=path, modes=["bilinear"],
+                           progress=False)
+    assert np.array_equal(both.last["bilinear"], res.last["bilinear"])
+    st = json.loads((tmp_path / "p" / "bilinear" / "stats.json").read_text())
+    assert st["texture"]["file"] == "t.exr" and st["objects"] == ["ground"]
 
 
 # ---- Command lines ----------------------------------------------------------------------
@@ -213,7 +219,8 @@ def test_cli_reports_bad_input(scenes, tmp_path, capsys):
     assert "no such .blend file" in capsys.readouterr().err
     assert cli.main(["bake", str(blend), "--image", "checkerboard", "--modes", "ffm,fast", "--quiet"]) == 2
     assert "unknown mode(s) fast" in capsys.readouterr().err
-    assert cli.main(["bake", "--modes", "ffm"]) == 2  # argparse: --image or --image-file required
+    assert cli.main(["bake", "--modes", "ffm"]) == 2
+    assert "give the texture: --image NAME" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
 
 
