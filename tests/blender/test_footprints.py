@@ -83,13 +83,22 @@ def test_checkerboard_scene_near_plane_crossing(scenes):
     assert fp.mask[0].all() and not fp.mask[-1].any()
 
 
-def test_centre_uv_matches_cycles_render(scenes, tmp_path):
+CYCLES_CAMERAS = [
+    ("persp", dict(lens=35.0), (48, 36, 100), (1.0, 1.0), (0.45, 0.5)),
+    ("ortho_shift", dict(ortho_scale=3.2, shift=(0.08, -0.05)), (48, 36, 100), (1.0, 1.0), (0.35, 0.4)),
+    ("vertical_aspect_percent", dict(lens=45.0, sensor_fit="VERTICAL", shift=(0.05, 0.1)), (96, 80, 50), (1.0, 1.5),
+     (0.45, 0.5)),
+]
+
+
+@pytest.mark.parametrize("name,cam_kwargs,render,aspect,scale", CYCLES_CAMERAS, ids=[c[0] for c in CYCLES_CAMERAS])
+def test_centre_uv_matches_cycles_render(scenes, tmp_path, name, cam_kwargs, render, aspect, scale):
     """Cycles' own UV (a material whose emission is the UV coordinate,
     rendered to a float EXR with a point-like pixel filter) at interior
     pixels agrees with the rasteriser's centre UV."""
     oiio = pytest.importorskip("OpenImageIO")
-    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (48, 36, 100), (1.0, 1.0))
-    plane.scale = (0.45, 0.5, 1.0)  # edges in view
+    scene, plane, cam = tilted_scene(scenes, cam_kwargs, render, aspect)
+    plane.scale = (scale[0], scale[1], 1.0)  # edges in view
     bpy.context.view_layer.update()
     plane.data.materials.append(scenes.uv_material())
     # One sample, no denoiser, the narrowest pixel filter: Cycles then shades
