@@ -77,7 +77,7 @@ def main() -> int:
 
     import ffmip
     from ffmip import _native
-    from ffmip.blender import bake, footprints as fpm, scenes
+    from ffmip.blender import bake, scene_footprints as fpm, scenes
 
     print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, {os.cpu_count()} CPUs, ffmip {ffmip.__version__}")
 

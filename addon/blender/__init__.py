@@ -11,12 +11,11 @@ from __future__ import annotations
 import importlib
 
 _LAZY = {
-    "Footprints": "footprints",
-    "FootprintError": "footprints",
-    "footprints": "footprints",
-    "camera_rays": "footprints",
+    "Footprints": "scene_footprints",
+    "FootprintError": "scene_footprints",
+    "footprints": "scene_footprints",
+    "camera_rays": "scene_footprints",
     "image_texels": "images",
-    "file_texels": "images",
     "bake_scene": "bake",
     "BakeOptions": "bake",
 }

@@ -16,7 +16,7 @@ import numpy as np
 from .. import api
 from .. import bake as writer
 from .._version import __version__
-from . import footprints as fpm
+from . import scene_footprints as fpm
 from . import images
 
 

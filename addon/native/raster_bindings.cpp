@@ -1,5 +1,5 @@
 // Python binding of the camera-view rasteriser (ffmip._native.rasterize).
-// Argument checking with named errors lives in ffmip/blender/footprints.py;
+// Argument checking with named errors lives in ffmip/blender/scene_footprints.py;
 // this layer re-checks what memory safety depends on and releases the GIL.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>

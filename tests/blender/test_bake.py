@@ -16,7 +16,7 @@ bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 import ffmip
 from ffmip import bake as writer
 from ffmip.blender import bake, cli, images
-from ffmip.blender import footprints as fpm
+from ffmip.blender import scene_footprints as fpm
 
 
 def _tree(root):

@@ -10,7 +10,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
-from ffmip.blender import footprints as fpm
+from ffmip.blender import scene_footprints as fpm
 
 from . import analytic
 
@@ -395,3 +395,18 @@ def test_geometry_nodes_instances(scenes):
         assert sel.sum() > 30
         assert np.abs(fp.quads[sel] - truth[sel]).max() < 1e-6
         bpy.data.objects.remove(proxy)
+
+
+def test_package_level_names(scenes):
+    """ffmip.blender.footprints is the function (the module is
+    scene_footprints), also after the bake module has been imported."""
+    import ffmip.blender
+    from ffmip.blender import bake  # noqa: F401  (imports scene_footprints)
+
+    scene, plane, cam = tilted_scene(scenes, dict(lens=35.0), (16, 12, 100), (1.0, 1.0))
+    assert callable(ffmip.blender.footprints)
+    fp = ffmip.blender.footprints(scene)
+    assert isinstance(fp, ffmip.blender.Footprints) and fp.mask.any()
+    assert issubclass(ffmip.blender.FootprintError, ValueError)
+    with pytest.raises(AttributeError):
+        ffmip.blender.no_such_name

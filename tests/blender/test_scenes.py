@@ -13,7 +13,7 @@ import pytest
 bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
 from ffmip import synthetic
-from ffmip.blender import footprints as fpm
+from ffmip.blender import scene_footprints as fpm
 
 ROOT = Path(__file__).resolve().parents[2]
 
