@@ -248,3 +248,26 @@ def test_demo_command(scenes, tmp_path, capsys):
     assert ref_line.split()[-1] == "0.00000"
     assert "ffm_adaptive paths over" in text
     assert text in capsys.readouterr().out
+
+
+def test_blender_reads_the_written_files(scenes, tmp_path):
+    """Blender's own image readers load the bake's EXR (float, exact) and PNG."""
+    scene = _small_checkerboard(scenes)
+    res = bake.bake_scene(scene, out=tmp_path, image="checkerboard", modes=["trilinear"], progress=False)
+    exr = bpy.data.images.load(str(tmp_path / "trilinear" / "frame_0001.exr"))
+    assert exr.is_float and tuple(exr.size) == (48, 48)
+    px = np.empty(48 * 48 * 4, np.float32)
+    exr.pixels.foreach_get(px)
+    # Blender keeps EXR colour scene-linear and may premultiply: compare where alpha is 1 or 0.
+    px = px.reshape(48, 48, 4)
+    want = res.last["trilinear"]
+    assert np.array_equal(px[..., 3], want[..., 3])
+    on = want[..., 3] == 1
+    assert np.abs(px[on] - want[on]).max() < 1e-6
+    png = bpy.data.images.load(str(tmp_path / "trilinear" / "frame_0001.png"))
+    assert not png.is_float and tuple(png.size) == (48, 48)
+    b = np.empty(48 * 48 * 4, np.float32)
+    png.pixels.foreach_get(b)
+    b = b.reshape(48, 48, 4)
+    assert np.array_equal(np.round(b[..., 3] * 255), np.round(want[..., 3] * 255))
+    assert np.abs(b[on, :3] - writer.linear_to_srgb(want[on, :3])).max() < 1 / 255 + 1e-6
