@@ -10,7 +10,7 @@ Per mode and frame it writes, under ``out/<mode>/``:
   pixels and zlib);
 - ``frame_NNNN.png``: 8-bit sRGB preview of the same, alpha = mask;
 - ``stats.json``: per frame the wall time, texels per pixel, the MIP level
-  histogram and the path distribution (for ffm_adaptive: the paper's table,
+  histogram (pixels per whole level, finest first) and the path distribution (for ffm_adaptive: the paper's table,
   pixels by trilinear, by FFM with M texels, by two windows up to 2 M).
 
 Every file is written to a temporary name in its folder and renamed into
@@ -208,7 +208,7 @@ def view_stats(result: api.FilterResult, mask: np.ndarray, seconds: float | None
         "texels_per_pixel": round(float(result.texels.mean()) if n else 0.0, 6),
         "texels_max": int(result.texels.max()) if n else 0,
         "level_mean": round(float(level.mean()) if n else 0.0, 6),
-        "level_histogram": {str(k): int(v) for k, v in enumerate(np.bincount(np.floor(level).astype(np.int64)))} if n else {},
+        "level_histogram": [int(v) for v in np.bincount(np.floor(level).astype(np.int64))] if n else [],
         "paths": {PATH_NAMES.get(k, str(k)): int(v) for k, v in enumerate(paths) if v},
         "timing": {"filter_s": round(seconds, 6)} if seconds is not None else None,
     }

@@ -117,7 +117,8 @@ def test_stats_of_ffm_adaptive_path_distribution():
     assert d["pixels_filtered"] == mask.sum() == st["pixels_filtered"]
     assert d["trilinear"] + d["bilinear"] + d["ffm"] + d["ffm_two_windows"] + d["other"] == mask.sum()
     assert d["trilinear"] > 0 and d["ffm"] + d["ffm_two_windows"] > 0
-    assert sum(st["level_histogram"].values()) == mask.sum()
+    hist = st["level_histogram"]
+    assert sum(hist) == mask.sum() and len(hist) == int(np.floor(res.level.max())) + 1
     assert st["texels_per_pixel"] == pytest.approx(res.texels.mean(), abs=1e-6)
     assert np.array_equal(rgba[..., 3], mask.astype(np.float32))
     assert not rgba[~mask].any()
