@@ -270,6 +270,9 @@ def triple_index(i: int, j: int, k: int) -> int:
 def triangle_weights(snapping: str, a: int, b: int, i: int, j: int, k: int) -> np.ndarray:
     """M coverage fractions (texel x + y a) of the triangle on positions i, j, k."""
     tri = [position(snapping, a, b, p) for p in (i, j, k)]
+    # positions are exact halves: collinear corners cover exactly nothing
+    if (tri[1][0] - tri[0][0]) * (tri[2][1] - tri[0][1]) == (tri[2][0] - tri[0][0]) * (tri[1][1] - tri[0][1]):
+        return np.zeros(a * b)
     return coverage(tri, 0, 0, a, b).reshape(-1)
 
 
@@ -331,33 +334,39 @@ def snap(qt, snapping: str, a: int, b: int, tie: str = "right_top"):
     return gx, gy, x0, y0, fits, span
 
 
-def plan(levels, q0, M: int, snapping: str, fit: bool, tie: str = "right_top"):
-    """FFM's level and shape for the quad q0 (level-0 texel coordinates): of the
-    shapes, the finest level whose window holds the snapped corners (fit), ties
-    to the aspect nearest the bounding box's, then the first shape. None if no
-    shape fits at any level."""
+def plan(levels, q0, M: int, snapping: str, fit: bool, tie: str = "right_top", search: str = "candidates"):
+    """FFM's level and shape for the quad q0 (level-0 texel coordinates), per
+    ffm.cpp's documented eq 9 rounding: the candidates are the two table shapes
+    around eq 8's a = sqrt(M f), f = u / v ("all": every shape, the rule before
+    the speed-ups); each starts at eq 11's level; with fit, the finest level at
+    which a candidate's window holds the snapped corners, ties to the aspect
+    nearest the bounding box's, then the first candidate. None if none fits."""
     h0, w0 = levels[0].shape[:2]
     top = len(levels) - 1
     du = max(q0[:, 0].max() - q0[:, 0].min(), 1e-9)
     dv = max(q0[:, 1].max() - q0[:, 1].min(), 1e-9)
-    best = None
-    for a, b in window_shapes(M):
+    shapes = window_shapes(M)
+    if search == "candidates":
+        e = math.frexp(M * du / dv)[1] - 1  # floor(log2(M f))
+        i0 = min(max(e // 2 - 1, 0), len(shapes) - 1)
+        shapes = shapes[i0:i0 + 2]
+    cands = []
+    for a, b in shapes:
         need = max(du / a, dv / b)
         l = min(ceil_log2(need), top) if need > 1 else 0
-        if fit:
-            while l <= top:
-                hl, wl = levels[l].shape[:2]
-                qt = q0 * [wl / w0, hl / h0]
-                if snap(qt, snapping, a, b, tie)[4]:
-                    break
-                l += 1
-            if l > top:
-                continue
         r = (a * dv) / (b * du)
-        aspect = max(r, 1 / r)
-        if best is None or l < best[0] or (l == best[0] and aspect < best[1]):
-            best = (l, aspect, a, b)
-    return None if best is None else (best[0], best[2], best[3])
+        cands.append((l, max(r, 1 / r), a, b))
+    if not fit:
+        best = min(cands, key=lambda c: (c[0], c[1]))
+        return best[0], best[2], best[3]
+    for l in range(min(c[0] for c in cands), top + 1):
+        hl, wl = levels[l].shape[:2]
+        qt = q0 * [wl / w0, hl / h0]
+        ok = [c for c in cands if c[0] <= l and snap(qt, snapping, c[2], c[3], tie)[4]]
+        if ok:
+            best = min(ok, key=lambda c: c[1])
+            return l, best[2], best[3]
+    return None
 
 
 def split(gx, gy, pos):
@@ -446,6 +455,8 @@ def ffm_exact(levels, quad_uv, M=16, window="eq11", wrap_u="repeat", wrap_v="rep
     for r, c in zip(*np.nonzero(cov)):
         acc += cov[r, c] * texel(levels[l], x0 + c, y0 + r, wrap_u, wrap_v)
         total += cov[r, c]
+    if not total > 0:
+        raise ValueError("ffm_exact reference needs a footprint with area")
     return acc / total, l
 
 

@@ -443,6 +443,8 @@ def _lattice_mip(h, w, wrap):
 
 
 @settings(max_examples=150)
+@hypothesis.example(corners=[(0, 10), (20, 20), (5, 46), (20, 20)], denom=1, M=32, snapping="midpoint",
+                    tex=(24, 40), wrap="repeat")  # a 'V' with rounding-level area: the reference must skip it
 @given(corners=st.lists(st.tuples(st.integers(-20, 60), st.integers(-20, 60)), min_size=4, max_size=4),
        denom=st.sampled_from([1, 2, 4]), M=st.sampled_from([8, 16, 32, 64]),
        snapping=st.sampled_from(["midpoint", "integer"]), tex=st.sampled_from([(16, 16), (24, 40), (3, 5)]),
@@ -458,7 +460,10 @@ def test_ffm_and_ffm_exact_match_numpy_on_lattice_corners(corners, denom, M, sna
     assert r.level[0] == pytest.approx(d["level"], abs=1e-5)
     np.testing.assert_allclose(r.colors[0], d["color"], atol=1e-5)
     qt = R.period_shift(q, wrap, wrap) * [w, h]
-    if R.polygon_area(qt) > 0 and len(R.quad_lobes(qt)) == 1:
+    extent = float(np.ptp(qt, axis=0).max())
+    # simple quads with area (zero-area ones take the documented edge mean;
+    # rounding can leave a coincident-corner 'V' with ~1e-15 of area)
+    if R.polygon_area(qt) > 1e-9 * extent * extent and len(R.quad_lobes(qt)) == 1:
         e = ffmip.filter(mip, q[None], mode="ffm_exact", M=M)
         de = R.ffm_exact(levels, q, M, "eq11", wrap, wrap)
         if de is not None:

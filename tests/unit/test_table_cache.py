@@ -114,9 +114,9 @@ def test_weights_out_of_range_with_a_matching_checksum_are_rejected(cache_dir, m
         header[40:48] = h.to_bytes(8, "little")
         path.write_bytes(bytes(header) + payload.tobytes())
 
-    # control: an in-range edit with the right checksum loads (so the
-    # checksum above is the core's, and the rejection below is the range check)
-    rewrite(5, 0.25)
+    # control: the same weights re-hashed here load (so this hash is the
+    # core's, and the rejection below is the range check, not the checksum)
+    rewrite(5, np.frombuffer(bytes(data[48:]), np.float32)[5])
     ffmip.clear_table_memory()
     _, d = _run(mip)
     assert d == {"built": 0, "loaded": 1, "rejected": 0, "written": 0}, d

@@ -168,7 +168,7 @@ def test_table_rows_sum_to_the_triangle_area(M, snapping, a, b):
 
 
 @pytest.mark.parametrize("M,snapping,a,b", [(16, "midpoint", 2, 8), (16, "midpoint", 4, 4), (32, "integer", 2, 16),
-                                            (64, "integer", 8, 8)])
+                                            (64, "integer", 8, 8), (64, "integer", 4, 16), (64, "midpoint", 32, 2)])
 def test_zero_area_triangles_have_exactly_zero_weights(M, snapping, a, b):
     """A collinear position triple covers nothing; any non-zero weight turns a
     collapsed footprint into an arbitrary weighted mean under weights="float"."""
