@@ -24,3 +24,17 @@ __all__ = [
     "table_cache_stats",
     "table_sizes",
 ]
+
+
+def register() -> None:
+    """Blender extension entry point: registers the ``ffmip`` command line
+    (``blender -b scene.blend -c ffmip bake ...``). bpy is imported only here."""
+    from .blender import cli
+
+    cli.register()
+
+
+def unregister() -> None:
+    from .blender import cli
+
+    cli.unregister()

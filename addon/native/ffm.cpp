@@ -210,6 +210,18 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
             return true;
         }
     }
+    // Neither fits even at the top level (a footprint of many texture periods,
+    // or a needle whose snapped extent outgrows the bracketing shapes): any
+    // other shape that holds it there, before giving up.
+    const Snapped s = snap(q0, level_scale_[top], opt_.snapping);
+    for (int c = 0; c <= last; ++c)
+        if (fits(s, opt_.snapping, shapes_[c].first, shapes_[c].second)) {
+            best.shape = c;
+            best.a = shapes_[c].first, best.b = shapes_[c].second;
+            best.level = top;
+            place(s, opt_.snapping, best);
+            return true;
+        }
     best.shape = -1;
     return false;
 }

@@ -87,6 +87,9 @@ PaperStructure build_paper_structure(const WeightTable& table) {
 namespace {
 
 constexpr char kMagic[8] = {'F', 'F', 'M', 'I', 'P', 'W', 'T', '1'};
+// Bumped whenever build_table's output changes, so that files written by an
+// older generator under the same package version are never loaded.
+constexpr int kGeneratorRevision = 2;
 
 uint64_t fnv1a(const void* data, size_t size) {
     const auto* p = static_cast<const unsigned char*>(data);
@@ -97,7 +100,7 @@ uint64_t fnv1a(const void* data, size_t size) {
 
 struct Header {
     char magic[8];
-    int32_t M, snapping, a, b;
+    int32_t revision, M, snapping, a, b;
     int64_t triangles;
     uint64_t version_hash, payload_hash;
 };
@@ -112,7 +115,7 @@ struct TableCache::Impl {
 
     std::filesystem::path file_for(const TableSpec& s) const {
         char name[96];
-        std::snprintf(name, sizeof name, "ffmip-%s-M%d-%s-%dx%d.table", version.c_str(), s.M,
+        std::snprintf(name, sizeof name, "ffmip-%s-r%d-M%d-%s-%dx%d.table", version.c_str(), kGeneratorRevision, s.M,
                       s.snapping == Snapping::Midpoint ? "midpoint" : "integer", s.a, s.b);
         return std::filesystem::path(directory) / name;
     }
@@ -120,6 +123,7 @@ struct TableCache::Impl {
     Header header_for(const TableSpec& s, int64_t triangles) const {
         Header h{};
         std::memcpy(h.magic, kMagic, sizeof kMagic);
+        h.revision = kGeneratorRevision;
         h.M = s.M, h.snapping = static_cast<int32_t>(s.snapping), h.a = s.a, h.b = s.b;
         h.triangles = triangles;
         h.version_hash = fnv1a(version.data(), version.size());

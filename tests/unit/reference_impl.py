@@ -340,7 +340,8 @@ def plan(levels, q0, M: int, snapping: str, fit: bool, tie: str = "right_top", s
     around eq 8's a = sqrt(M f), f = u / v ("all": every shape, the rule before
     the speed-ups); each starts at eq 11's level; with fit, the finest level at
     which a candidate's window holds the snapped corners, ties to the aspect
-    nearest the bounding box's, then the first candidate. None if none fits."""
+    nearest the bounding box's, then the first candidate; if none fits at the
+    top level, any shape that does there. None if none fits."""
     h0, w0 = levels[0].shape[:2]
     top = len(levels) - 1
     du = max(q0[:, 0].max() - q0[:, 0].min(), 1e-9)
@@ -366,6 +367,13 @@ def plan(levels, q0, M: int, snapping: str, fit: bool, tie: str = "right_top", s
         if ok:
             best = min(ok, key=lambda c: c[1])
             return l, best[2], best[3]
+    # No candidate fits even at the top level: the first shape (a ascending)
+    # that holds the snapped corners there.
+    hl, wl = levels[top].shape[:2]
+    qt = q0 * [wl / w0, hl / h0]
+    for a, b in window_shapes(M):
+        if snap(qt, snapping, a, b, tie)[4]:
+            return top, a, b
     return None
 
 

@@ -322,3 +322,14 @@ def test_any_finite_footprint_gives_a_finite_in_range_colour(mode, corners, jitt
         assert int(r.path[0]) != int(P.INVALID)
         assert np.isfinite(r.colors).all() and np.isfinite(r.level).all(), (r.colors, r.level)
         assert (r.colors >= lo - 1e-5).all() and (r.colors <= tex.max() + 1e-5).all(), r.colors
+
+
+def test_needle_outgrowing_the_bracketing_shapes_still_uses_a_window():
+    """Found in review: a needle whose snapped extent fits neither shape around
+    eq 8's a at any level, but the 4x4 window at the top level. FFM falls back
+    to the other shapes there before giving up to trilinear."""
+    mip = ffmip.MipMap(random_texture(3, 5, 1, seed=11), "repeat")
+    q = (np.array([(0, 0), (13, -3.25), (13, -3.25), (0, 0)], np.float64) / [5, 3])[None]
+    r = ffmip.filter(mip, q, mode="ffm", M=16)
+    assert int(r.path[0]) in (int(ffmip.Path.FFM), int(ffmip.Path.FFM_COLLAPSED)), ffmip.Path(int(r.path[0]))
+    assert int(r.level[0]) == mip.levels - 1

@@ -15,7 +15,7 @@ import ffmip
 
 # One footprint that FFM M=8 midpoint filters through the 2 x 4 table only.
 QUAD = np.array([[[0.30, 0.30], [0.34, 0.30], [0.34, 0.42], [0.30, 0.42]]])
-TABLE = f"ffmip-{ffmip.__version__}-M8-midpoint-2x4.table"
+TABLE = f"ffmip-{ffmip.__version__}-r2-M8-midpoint-2x4.table"  # r: the generator revision in tables.cpp
 
 
 @pytest.fixture
@@ -100,23 +100,23 @@ def test_damaged_cache_file_is_rejected_and_rebuilt(cache_dir, mip, damage):
 def test_weights_out_of_range_with_a_matching_checksum_are_rejected(cache_dir, mip):
     """A file whose checksum was recomputed over bad weights (a buggy or hostile
     writer) still fails: weights must lie in [0, 1]. The payload hash is FNV-1a
-    64 over the float32 weights, the last 8 bytes of the 48-byte header."""
+    64 over the float32 weights, the last 8 bytes of the 56-byte header."""
     r1, _ = _run(mip)
     path = cache_dir / TABLE
     data = bytearray(path.read_bytes())
 
     def rewrite(index, value):
-        header, payload = data[:48], np.frombuffer(bytes(data[48:]), np.float32).copy()
+        header, payload = data[:56], np.frombuffer(bytes(data[56:]), np.float32).copy()
         payload[index] = value
         h = 1469598103934665603
         for b in payload.tobytes():
             h = ((h ^ b) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
-        header[40:48] = h.to_bytes(8, "little")
+        header[48:56] = h.to_bytes(8, "little")
         path.write_bytes(bytes(header) + payload.tobytes())
 
     # control: the same weights re-hashed here load (so this hash is the
     # core's, and the rejection below is the range check, not the checksum)
-    rewrite(5, np.frombuffer(bytes(data[48:]), np.float32)[5])
+    rewrite(5, np.frombuffer(bytes(data[56:]), np.float32)[5])
     ffmip.clear_table_memory()
     _, d = _run(mip)
     assert d == {"built": 0, "loaded": 1, "rejected": 0, "written": 0}, d
