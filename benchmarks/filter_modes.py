@@ -72,6 +72,7 @@ def measure(mip, quads, repeats):
         t1, res = timed(mip, quads, mode, kw, 1, repeats)
         tn, _ = timed(mip, quads, mode, kw, 0, repeats)
         sub = ffmip.filter(mip, quads[minified], mode, **kw)
+        codes, counts = np.unique(sub.path, return_counts=True)
         rows.append(
             {
                 "config": label,
@@ -79,6 +80,8 @@ def measure(mip, quads, repeats):
                 "ns_all": tn / len(quads) * 1e9,
                 "texels": float(res.texels.mean()),
                 "rmse": rmse(sub.colors, ref),
+                # share of the minified pixels per path (ffmip.Path names)
+                "paths": {ffmip.Path(int(c)).name: int(n) / len(sub.path) for c, n in zip(codes, counts)},
             }
         )
     base = next(r for r in rows if r["config"] == "trilinear")
@@ -98,6 +101,10 @@ def print_table(title, rows, pixels, minified):
             f"| {r['config']} | {r['ns_1']:.1f} | {r['ns_all']:.1f} | {r['thread_speedup']:.2f}x | {r['texels']:.1f} "
             f"| {r['rmse']:.5f} | {r['time_ratio']:.2f} | {r['rmse_ratio']:.3f} |"
         )
+    print("\nPaths on the minified pixels (share of pixels):\n")
+    for r in rows:
+        if len(r["paths"]) > 1 or r["config"].startswith("ffm"):
+            print(f"- {r['config']}: " + ", ".join(f"{k} {v:.1%}" for k, v in sorted(r["paths"].items())))
 
 
 def claims(results):

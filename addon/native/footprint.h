@@ -32,12 +32,15 @@ inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& 
 
     // Shift by whole periods so the corners sit near [0, 1]: the filters then
     // work close to the origin, where float texel coordinates are exact enough.
-    const Vec2 mean = corner_mean(fp.uv);
-    const double su = mip.wrap_u() == Wrap::Repeat ? std::floor(mean.x) : 0.0;
-    const double sv = mip.wrap_v() == Wrap::Repeat ? std::floor(mean.y) : 0.0;
+    // The lowest corner decides: a minimum is exact, so the shift is the same
+    // for any starting corner.
+    const Vec2* p = fp.uv.p;
+    const double lo_u = std::min(std::min(p[0].x, p[1].x), std::min(p[2].x, p[3].x));
+    const double lo_v = std::min(std::min(p[0].y, p[1].y), std::min(p[2].y, p[3].y));
+    const double su = mip.wrap_u() == Wrap::Repeat ? std::floor(lo_u) : 0.0;
+    const double sv = mip.wrap_v() == Wrap::Repeat ? std::floor(lo_v) : 0.0;
     for (Vec2& c : fp.uv.p) c = {c.x - su, c.y - sv};
 
-    const Vec2* p = fp.uv.p;
     fp.r1 = ((p[1] - p[0]) + (p[2] - p[3])) * 0.5;
     fp.r2 = ((p[3] - p[0]) + (p[2] - p[1])) * 0.5;
 
@@ -48,7 +51,7 @@ inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& 
     const double den = cross(d1, d2), tn = cross(e, d2), sn = cross(e, d1);
     const bool crosses = den > 0 ? (tn > 0 && tn < den && sn > 0 && sn < den)
                                  : (den < 0 && tn < 0 && tn > den && sn < 0 && sn > den);
-    fp.center = crosses ? p[0] + d1 * (tn / den) : mean + Vec2{-su, -sv};
+    fp.center = crosses ? p[0] + d1 * (tn / den) : corner_mean(fp.uv);
     return true;
 }
 
