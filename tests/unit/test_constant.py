@@ -39,6 +39,19 @@ def _sub_texel(n, w, h, seed):
     return parallelograms(n, w, h, size=(1e-5, 1.0), aspect=(1.0, 4.0), seed=seed)
 
 
+def _not_constant(mip, q, v, value, w, h):
+    """(value, mode, options, pixels off, first footprint in texels, its colour)
+    for every configuration that does not return exactly v."""
+    bad = []
+    for mode, kw in CONFIGS:
+        r = ffmip.filter(mip, q, mode=mode, **kw)
+        diff = (r.colors != v[None]).any(1)
+        if diff.any():
+            k = int(np.argmax(diff))
+            bad.append((value, mode, kw, int(diff.sum()), (q[k] * [w, h]).tolist(), r.colors[k].tolist()))
+    return bad
+
+
 @pytest.mark.parametrize("h,w,c", [(1, 1, 1), (3, 5, 4), (7, 5, 3), (33, 17, 2), (64, 64, 1), (2, 9, 4)])
 @pytest.mark.parametrize("wrap", ["repeat", "clamp"])
 def test_constant_texture_is_exactly_constant(h, w, c, wrap):
@@ -47,12 +60,7 @@ def test_constant_texture_is_exactly_constant(h, w, c, wrap):
         tex, v = _constant(h, w, c, value)
         mip = ffmip.MipMap(tex, wrap)
         q = np.concatenate([mixed_quads(300, w, h, seed=c), _sub_texel(100, w, h, seed=c)])
-        for mode, kw in CONFIGS:
-            r = ffmip.filter(mip, q, mode=mode, **kw)
-            diff = (r.colors != v[None]).any(1)
-            if diff.any():
-                k = int(np.argmax(diff))
-                bad.append((value, mode, kw, int(diff.sum()), (q[k] * [w, h]).tolist(), r.colors[k].tolist()))
+        bad += _not_constant(mip, q, v, value, w, h)
     assert not bad, f"{len(bad)} (value, mode) pairs not exactly constant, modes {sorted({b[1] for b in bad})}; first: {bad[0]}"
 
 
@@ -70,12 +78,7 @@ def test_constant_texture_under_black_inside_the_texture(h, w, c):
         centre = np.stack([rng.uniform(20, w - 20, len(q)) / w, rng.uniform(20, h - 20, len(q)) / h], 1)
         q = q - q.mean(1, keepdims=True) + centre[:, None]
         q = np.concatenate([q, _sub_texel(50, w, h, seed=1) * 0.5 + 0.25])
-        for mode, kw in CONFIGS:
-            r = ffmip.filter(mip, q, mode=mode, **kw)
-            diff = (r.colors != v[None]).any(1)
-            if diff.any():
-                k = int(np.argmax(diff))
-                bad.append((value, mode, kw, int(diff.sum()), (q[k] * [w, h]).tolist(), r.colors[k].tolist()))
+        bad += _not_constant(mip, q, v, value, w, h)
     assert not bad, f"{len(bad)} (value, mode) pairs not exactly constant, modes {sorted({b[1] for b in bad})}; first: {bad[0]}"
 
 
