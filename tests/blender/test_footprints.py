@@ -1,5 +1,5 @@
 """ffmip.blender.footprints against analytic projection, Blender's own
-camera matrix and Cycles' own UV."""
+camera matrix and Cycles' own UV render pass."""
 
 from __future__ import annotations
 
@@ -91,37 +91,75 @@ CYCLES_CAMERAS = [
 ]
 
 
+def read_exr_channels(oiio, path):
+    """Every channel of an EXR by name, row 0 at the bottom (as footprints).
+
+    Blender 4.x (and 5.x with use_exr_interleave) writes a multilayer EXR as
+    one part holding all passes; Blender 5.x by default writes one part per
+    pass (Combined in part 0, UV in part 1), so every subimage is read, not
+    only the first."""
+    inp = oiio.ImageInput.open(path)
+    assert inp, oiio.geterror()
+    out, sub = {}, 0
+    try:
+        while inp.seek_subimage(sub, 0):
+            names = list(inp.spec().channelnames)
+            px = inp.read_image(sub, 0, 0, len(names), "float")
+            for i, n in enumerate(names):
+                out[n] = px[::-1, :, i]
+            sub += 1
+    finally:
+        inp.close()
+    return out
+
+
 @pytest.mark.parametrize("name,cam_kwargs,render,aspect,scale", CYCLES_CAMERAS, ids=[c[0] for c in CYCLES_CAMERAS])
-def test_centre_uv_matches_cycles_render(scenes, tmp_path, name, cam_kwargs, render, aspect, scale):
-    """Cycles' own UV (a material whose emission is the UV coordinate,
-    rendered to a float EXR with a point-like pixel filter) at interior
+def test_centre_uv_matches_cycles_uv_pass(scenes, tmp_path, name, cam_kwargs, render, aspect, scale):
+    """Cycles' own UV render pass (view_layer.use_pass_uv, written to a
+    32-bit float multilayer EXR with a point-like pixel filter) at interior
     pixels agrees with the rasteriser's centre UV."""
     oiio = pytest.importorskip("OpenImageIO")
     scene, plane, cam = tilted_scene(scenes, cam_kwargs, render, aspect)
     plane.scale = (scale[0], scale[1], 1.0)  # edges in view
     bpy.context.view_layer.update()
-    plane.data.materials.append(scenes.uv_material())
-    # One sample, no denoiser, the narrowest pixel filter: Cycles then shades
-    # each pixel at its centre (more samples spread over the filter, and the
-    # denoiser blends neighbours).
+    view_layer = scene.view_layers[0]
+    assert bpy.context.view_layer == view_layer and len(scene.view_layers) == 1
+    view_layer.use_pass_uv = True
+    # One sample, no denoiser, the narrowest pixel filter, no motion blur:
+    # Cycles then takes each pixel's UV pass from one camera ray through its
+    # centre (the UV pass is the first sample's hit; more samples spread over
+    # the filter, and the denoiser blends neighbours).
     scene.cycles.samples = 1
     scene.cycles.use_adaptive_sampling = False
     scene.cycles.use_denoising = False
     scene.cycles.filter_width = 0.01
     scene.cycles.max_bounces = 0
+    scene.render.use_motion_blur = False
     scene.render.film_transparent = True
     im = scene.render.image_settings
-    if "media_type" in im.bl_rna.properties:
-        im.media_type = "IMAGE"
-    im.file_format = "OPEN_EXR"
+    if "media_type" in im.bl_rna.properties:  # Blender 5.x
+        im.media_type = "MULTI_LAYER_IMAGE"
+    im.file_format = "OPEN_EXR_MULTILAYER"
     im.color_depth = "32"
-    scene.render.filepath = str(tmp_path / "uv.exr")
+    if "use_exr_interleave" in im.bl_rna.properties:
+        # Blender 5.x writes multi-part EXRs by default; 5.0.1 cannot write
+        # one with a pixel aspect other than 1 ("Conflicting attributes found
+        # for header :: ViewLayer.UV 'pixelAspectRatio'", then "Error writing
+        # render result"). The legacy single-part layout has no such problem.
+        im.use_exr_interleave = True
+    path = tmp_path / "passes.exr"
+    scene.render.filepath = str(path)
     bpy.ops.render.render(write_still=True)
-    inp = oiio.ImageInput.open(str(tmp_path / "uv.exr"))
-    img = inp.read_image("float")[::-1]  # row 0 at the bottom, as footprints
-    inp.close()
+    ch = read_exr_channels(oiio, str(path))
+    prefix = f"{view_layer.name}.UV."
+    assert {prefix + c for c in "UVA"} <= ch.keys(), f"no UV pass in the EXR; channels: {sorted(ch)}"
+    uv = np.stack([ch[prefix + "U"], ch[prefix + "V"]], axis=-1)
+    hit = ch[prefix + "A"]  # 1 where the camera ray hit a surface, 0 where not
+    alpha = ch[f"{view_layer.name}.Combined.A"]
+    assert uv.shape[:2] == (render[1] * render[2] // 100, render[0] * render[2] // 100)
     fp = fpm.footprints(scene)
-    # Interior: the pixel and its 8 neighbours all see the plane.
+    # Interior: the pixel and its 8 neighbours all see the plane (the plane
+    # has one UV island, so interior pixels are away from any seam).
     m = fp.mask
     core = m.copy()
     for dy in (-1, 0, 1):
@@ -129,8 +167,8 @@ def test_centre_uv_matches_cycles_render(scenes, tmp_path, name, cam_kwargs, ren
             core &= np.roll(np.roll(m, dy, 0), dx, 1)
     core[[0, -1], :] = core[:, [0, -1]] = False
     assert core.sum() > 100
-    assert np.abs(img[..., 3][core] - 1).max() < 1e-6
-    err = np.abs(img[..., :2][core] - fp.uv[core]).max()
+    assert np.abs(alpha[core] - 1).max() < 1e-6 and np.abs(hit[core] - 1).max() < 1e-6
+    err = np.abs(uv[core] - fp.uv[core]).max()
     assert err < 1e-4, f"max centre UV difference {err:.3g}"
     # And the mask is Cycles' coverage away from the edges.
     outside = ~m
@@ -138,7 +176,8 @@ def test_centre_uv_matches_cycles_render(scenes, tmp_path, name, cam_kwargs, ren
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             far &= np.roll(np.roll(outside, dy, 0), dx, 1)
-    assert far.sum() > 100 and np.abs(img[..., 3][far]).max() < 1e-6
+    assert far.sum() > 100
+    assert np.abs(alpha[far]).max() < 1e-6 and np.abs(hit[far]).max() < 1e-6 and not uv[far].any()
 
 
 def test_subdivided_mesh(scenes):
