@@ -67,20 +67,6 @@ def textured_material(name: str, image, *, uv_map: str | None = None, extension:
     return mat
 
 
-def uv_material(name: str = "show_uv"):
-    """A material whose emission colour is the UV coordinate (u, v, 0):
-    renders Cycles' own UV at each pixel."""
-    mat = _new_material(name)
-    nt = mat.node_tree
-    nt.nodes.clear()
-    out = nt.nodes.new("ShaderNodeOutputMaterial")
-    coords = nt.nodes.new("ShaderNodeTexCoord")
-    em = nt.nodes.new("ShaderNodeEmission")
-    nt.links.new(coords.outputs["UV"], em.inputs["Color"])
-    nt.links.new(em.outputs[0], out.inputs["Surface"])
-    return mat
-
-
 def mesh_object(name: str, verts, faces, uvs, *, scene=None, uv_name: str = "UVMap", material=None):
     """A mesh object from vertex positions, faces (vertex index lists) and
     per-face-corner UVs (one (u, v) per corner, faces in order)."""

@@ -173,10 +173,12 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     const int e = std::ilogb(opt_.M * du / dv);
     const int i0 = std::clamp((e >= 0 ? e / 2 : (e - 1) / 2) - 1, 0, last), i1 = std::min(i0 + 1, last);
 
+    const int n = i1 - i0 + 1;  // candidates: one where a* is off the end of the shapes
+
     // Eq 11's level of each candidate, and its aspect error.
-    int level[2];
-    double aspect[2];
-    for (int k = 0; k < 2; ++k) {
+    int level[2] = {0, 0};
+    double aspect[2] = {0, 0};
+    for (int k = 0; k < n; ++k) {
         const int a = shapes_[i0 + k].first, b = shapes_[i0 + k].second;
         const double need = std::max(du / a, dv / b);
         level[k] = need > 1 ? std::min(ceil_log2(need), top) : 0;
@@ -188,7 +190,6 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
         best.a = shapes_[best.shape].first, best.b = shapes_[best.shape].second;
         best.level = l;
     };
-    const int n = i1 > i0 ? 2 : 1;
     if (!fit) {
         int k = 0;
         if (n == 2 && (level[1] < level[0] || (level[1] == level[0] && aspect[1] < aspect[0]))) k = 1;
