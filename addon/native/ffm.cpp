@@ -8,6 +8,8 @@
 // of the weights so that byte weights carry no bias.
 #include <algorithm>
 #include <climits>
+#include <cstdint>
+#include <cstring>
 #include <cmath>
 
 #include "coverage.h"
@@ -27,11 +29,20 @@ struct FFMFilter::Plan {
 
 namespace {
 
-// ceil(log2 x) for x > 1, exactly at powers of two.
+// floor(log2 x) and ceil(log2 x) for finite x > 0 read off the exponent and
+// mantissa bits (exact at powers of two, no libm call on the hot path).
+// Subnormals cannot occur: callers pass ratios of extents clamped to >= 1e-9.
+int floor_log2(double x) {
+    uint64_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    return static_cast<int>((bits >> 52) & 0x7ff) - 1023;
+}
+
 int ceil_log2(double x) {
-    int e;
-    const double m = std::frexp(x, &e);  // x = m 2^e, m in [0.5, 1)
-    return m == 0.5 ? e - 1 : e;
+    uint64_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    const int e = static_cast<int>((bits >> 52) & 0x7ff) - 1023;
+    return (bits & ((uint64_t(1) << 52) - 1)) ? e + 1 : e;
 }
 
 struct Box {
@@ -170,7 +181,7 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     const int top = mip_.levels() - 1;
     const int last = static_cast<int>(shapes_.size()) - 1;
     // shapes_[i] has a = 2^(i+1); floor(log2(a*) - 1) from the exponent alone.
-    const int e = std::ilogb(opt_.M * du / dv);
+    const int e = floor_log2(opt_.M * du / dv);
     const int i0 = std::clamp((e >= 0 ? e / 2 : (e - 1) / 2) - 1, 0, last), i1 = std::min(i0 + 1, last);
 
     const int n = i1 - i0 + 1;  // candidates: one where a* is off the end of the shapes
