@@ -112,3 +112,39 @@ def test_build_script_writes_blend_files_that_bake(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert bake.returncode == 0, bake.stderr
     assert (tmp_path / "baked" / "ffm_adaptive" / "frame_0001.exr").is_file()
+
+
+# Opens every scene file in Blender 4.2 LTS (a separate interpreter with the
+# bpy 4.2 module: ./run test sets FFMIP_BPY42_PYTHON). Files from 5.x cannot
+# open in 4.x (Blender reads forward-compatible files only within a series), so
+# the check runs where the builders run on 4.5.
+OPEN_IN_42 = r"""
+import sys, bpy
+for path, image in zip(sys.argv[1::2], sys.argv[2::2]):
+    bpy.ops.wm.open_mainfile(filepath=path)
+    scene = bpy.context.scene
+    assert scene.camera is not None, (path, "no camera")
+    img = bpy.data.images[image]
+    assert img.packed_file is not None and img.size[0] > 0, (path, image)
+    assert any(ob.type == "MESH" and ob.data.uv_layers for ob in scene.objects), (path, "no UV-mapped mesh")
+    print("opened", path)
+"""
+
+
+def test_scenes_built_with_45_open_in_42(tmp_path, scenes):
+    import os
+
+    if bpy.app.version[:2] != (4, 5):
+        pytest.skip(f"the 4.2 check runs on files built by bpy 4.5 (this is {bpy.app.version_string})")
+    py42 = os.environ.get("FFMIP_BPY42_PYTHON")
+    if not py42:
+        pytest.skip("set FFMIP_BPY42_PYTHON to a Python with the bpy 4.2 module (./run test does)")
+    out = tmp_path / "scenes"
+    build = subprocess.run([sys.executable, str(ROOT / "blend_scenes" / "build.py"), "--out", str(out), "--size", "24"],
+                           capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stderr
+    names = sorted(scenes.BUILDERS)
+    args = [a for n in names for a in (str(out / f"{n}.blend"), scenes.IMAGES[n])]
+    opened = subprocess.run([py42, "-c", OPEN_IN_42, *args], capture_output=True, text=True, timeout=600)
+    assert opened.returncode == 0, opened.stdout[-2000:] + opened.stderr[-2000:]
+    assert opened.stdout.count("opened ") == len(names)
