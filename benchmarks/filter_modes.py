@@ -4,7 +4,7 @@ For each standard footprint set (ffmip.synthetic.standard_sets: isotropic,
 anisotropic 4:1 and 16:1, the 600 x 600 grazing plane) and two 1024 x 1024
 RGBA float textures (the paper's checkerboard, photograph-like value noise),
 prints per mode: ns/pixel on one thread and on all threads (medians of
---repeats runs), texels fetched per pixel, RMSE against ``reference`` on the
+--repeats rounds over all modes), texels fetched per pixel, RMSE against ``reference`` on the
 minified pixels (trilinear level > 0), and both as ratios to trilinear. Then
 the paper's claims and the project's targets beside what was measured.
 
@@ -46,14 +46,18 @@ CONFIGS = [
 ]
 
 
-def timed(mip, quads, mode, kwargs, threads, repeats):
-    """Median seconds of ``repeats`` calls, and the last result."""
-    times = []
+def timings(mip, quads, repeats):
+    """Median seconds per config on one thread and on all threads. The
+    repeats go round-robin over the configs, so a slow spell of the machine
+    falls on every mode alike and the ratios stay fair."""
+    runs = {(label, threads): [] for label, _, _ in CONFIGS for threads in (1, 0)}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        res = ffmip.filter(mip, quads, mode, threads=threads, **kwargs)
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times)), res
+        for label, mode, kw in CONFIGS:
+            for threads in (1, 0):
+                t0 = time.perf_counter()
+                ffmip.filter(mip, quads, mode, threads=threads, **kw)
+                runs[label, threads].append(time.perf_counter() - t0)
+    return {key: float(np.median(v)) for key, v in runs.items()}
 
 
 def rmse(a, b):
@@ -68,9 +72,10 @@ def measure(mip, quads, repeats):
     for _, mode, kw in CONFIGS:
         ffmip.filter(mip, quads[:64], mode, **kw)
     rows = []
+    times = timings(mip, quads, repeats)
     for label, mode, kw in CONFIGS:
-        t1, res = timed(mip, quads, mode, kw, 1, repeats)
-        tn, _ = timed(mip, quads, mode, kw, 0, repeats)
+        t1, tn = times[label, 1], times[label, 0]
+        res = ffmip.filter(mip, quads, mode, **kw)
         sub = ffmip.filter(mip, quads[minified], mode, **kw)
         codes, counts = np.unique(sub.path, return_counts=True)
         rows.append(
