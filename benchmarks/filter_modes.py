@@ -97,8 +97,21 @@ def measure(mip, quads, repeats):
     return rows, int(minified.sum())
 
 
-def print_table(title, rows, pixels, minified):
+def copy_ns(quads, repeats):
+    """ns/pixel of copying the quads (64 bytes a pixel) with numpy: the memory
+    traffic every mode pays before any filtering, for scale."""
+    dst = np.empty_like(quads)
+    times = []
+    for _ in range(max(repeats, 3)):
+        t0 = time.perf_counter()
+        np.copyto(dst, quads)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)) / len(quads) * 1e9
+
+
+def print_table(title, rows, pixels, minified, copy):
     print(f"\n### {title}: {pixels:,} footprints, {minified:,} minified\n")
+    print(f"Copying the quads alone (numpy, 64 bytes a pixel): {copy:.1f} ns/px.\n")
     print("| mode | ns/px 1 thread | ns/px all | speed-up | texels/px | RMSE (minified) | time / trilinear | RMSE / trilinear |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
@@ -168,8 +181,9 @@ def main():
         results[tname] = {}
         for sname, quads in sets.items():
             rows, minified = measure(mip, quads, args.repeats)
-            results[tname][sname] = {"rows": rows, "footprints": len(quads), "minified": minified}
-            print_table(f"{tname} / {sname}", rows, len(quads), minified)
+            copy = copy_ns(quads, args.repeats)
+            results[tname][sname] = {"rows": rows, "footprints": len(quads), "minified": minified, "copy_ns": copy}
+            print_table(f"{tname} / {sname}", rows, len(quads), minified, copy)
     claims(results)
     if args.json:
         with open(args.json, "w") as f:
