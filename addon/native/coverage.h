@@ -52,6 +52,16 @@ void walk_segment(Vec2 p, Vec2 q, Piece&& piece) {
     piece(i, j, a, q);
 }
 
+// Twice the signed area, taken about the first vertex: far from the origin the
+// absolute shoelace terms would cancel away a small polygon's area.
+inline double signed_area2(const Vec2* v, int n) {
+    double a2 = 0;
+    for (int k = 1; k + 1 < n; ++k) a2 += cross(v[k] - v[0], v[k + 1] - v[0]);
+    return a2;
+}
+
+inline double polygon_area(const Vec2* v, int n) { return 0.5 * std::fabs(signed_area2(v, n)); }
+
 // ---- Coverage accumulation ---------------------------------------------------
 
 // Coverage of closed polygons over a w x h window of cells whose lower-left
@@ -70,10 +80,8 @@ class CoverageGrid {
 
     // Adds a closed polygon of n vertices; orientation does not matter.
     void add_polygon(const Vec2* v, int n) {
-        double area2 = 0;
-        for (int k = 0; k < n; ++k) area2 += cross(v[k], v[(k + 1) % n]);
         // A counter-clockwise loop accumulates negative coverage with this rule.
-        const double sign = area2 > 0 ? -1.0 : 1.0;
+        const double sign = signed_area2(v, n) > 0 ? -1.0 : 1.0;
         for (int k = 0; k < n; ++k) add_edge(v[k], v[(k + 1) % n], sign);
     }
 
@@ -140,11 +148,7 @@ inline bool segments_cross(Vec2 a, Vec2 b, Vec2 c, Vec2 d, Vec2& x) {
     return true;
 }
 
-inline double polygon_area(const Vec2* v, int n) {
-    double a2 = 0;
-    for (int k = 0; k < n; ++k) a2 += cross(v[k], v[(k + 1) % n]);
-    return 0.5 * std::fabs(a2);
-}
+
 
 inline QuadRegion quad_region(const Quad& q) {
     QuadRegion r;

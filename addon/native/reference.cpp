@@ -92,33 +92,45 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
     // back exactly as that value.
     const Color4 anchor = mip.texel(0, static_cast<int>(std::floor(fp.center.x * s.x)),
                                     static_cast<int>(std::floor(fp.center.y * s.y)));
-    double integral[4] = {0, 0, 0, 0}, base[4], sum[4];
+    double integral[4] = {0, 0, 0, 0};
     Sample r;
     r.path = Path::Reference;
+    // D(i) = sum of (t - anchor) over columns i_ref .. i-1 of the current row.
+    // Consecutive pieces of an edge mostly step one column within a row, so D
+    // is carried along (exactly zero on a constant texture) and the row sums
+    // are read only where the walk changes row or jumps.
+    double D[4] = {0, 0, 0, 0}, sum[4], base[4];
+    int cur_row = -1, cur_i = 0;
+    Color4 cur_t;
     for (int l = 0; l < region.loops; ++l) {
         const Vec2* v = region.v[l];
         const int n = region.count[l];
-        double a2 = 0;
-        for (int k = 0; k < n; ++k) a2 += cross(v[k], v[(k + 1) % n]);
-        const double sign = a2 > 0 ? 1.0 : -1.0;
+        const double sign = signed_area2(v, n) > 0 ? 1.0 : -1.0;
         for (int k = 0; k < n; ++k)
             walk_segment(v[k], v[(k + 1) % n], [&](int i, int j, Vec2 a, Vec2 b) {
                 const double dy = (b.y - a.y) * sign;
                 ++r.texels;
                 if (dy == 0) return;
+                const double fx = 0.5 * (a.x + b.x) - i;
                 int row = j;
-                Color4 t;  // zero in rows outside under black
-                if (wrap_index(row, H, mip.wrap_v())) {
+                if (!wrap_index(row, H, mip.wrap_v())) {
+                    // Black outside the texture: t = 0 across the whole row.
+                    for (int c = 0; c < C; ++c)
+                        integral[c] -= dy * double(anchor.v[c]) * ((i - i_ref) + fx);
+                    return;
+                }
+                if (row == cur_row && i == cur_i + 1) {
+                    for (int c = 0; c < C; ++c) D[c] += double(cur_t.v[c]) - anchor.v[c];
+                    cur_t = mip.texel(0, i, row);
+                } else if (row != cur_row || i != cur_i) {
                     row_sum(mip, rp, i, row, sum);
                     row_sum(mip, rp, i_ref, row, base);
-                    t = mip.texel(0, i, row);
-                } else {
-                    std::fill_n(sum, C, 0.0), std::fill_n(base, C, 0.0);
+                    for (int c = 0; c < C; ++c) D[c] = (sum[c] - base[c]) - double(anchor.v[c]) * (i - i_ref);
+                    cur_t = mip.texel(0, i, row);
                 }
-                const double fx = 0.5 * (a.x + b.x) - i;
+                cur_row = row, cur_i = i;
                 for (int c = 0; c < C; ++c)
-                    integral[c] += dy * ((sum[c] - base[c] - double(anchor.v[c]) * (i - i_ref)) +
-                                         (double(t.v[c]) - anchor.v[c]) * fx);
+                    integral[c] += dy * (D[c] + (double(cur_t.v[c]) - anchor.v[c]) * fx);
             });
     }
     for (int c = 0; c < C; ++c) r.color.v[c] = static_cast<float>(anchor.v[c] + integral[c] / region.area);
