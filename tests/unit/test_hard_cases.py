@@ -333,3 +333,17 @@ def test_needle_outgrowing_the_bracketing_shapes_still_uses_a_window():
     r = ffmip.filter(mip, q, mode="ffm", M=16)
     assert int(r.path[0]) in (int(ffmip.Path.FFM), int(ffmip.Path.FFM_COLLAPSED)), ffmip.Path(int(r.path[0]))
     assert int(r.level[0]) == mip.levels - 1
+
+
+@pytest.mark.parametrize("size", [1e-4, 1e-5, 1e-6])
+def test_reference_of_a_tiny_quad_far_from_the_origin(size):
+    """A square `size` texels wide straddling the boundary between texels 1499
+    and 1500 of a 2048 x 2048 ramp (t = column index), 1700 rows up: exactly
+    half in each, so 1499.5. Areas taken in absolute coordinates (shoelace terms
+    ~2.5e6) would lose the square's area to cancellation."""
+    tex = np.broadcast_to(np.arange(2048, dtype=np.float32)[None, :, None], (2048, 2048, 1)).copy()
+    mip = ffmip.MipMap(tex, "clamp")
+    x0, x1, y0, y1 = 1500 - size / 2, 1500 + size / 2, 1700.2, 1700.2 + size
+    q = (np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]) / 2048)[None]
+    r = ffmip.filter(mip, q, mode="reference")
+    assert abs(float(r.colors[0, 0]) - 1499.5) < 1e-4, float(r.colors[0, 0])
