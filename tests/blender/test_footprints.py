@@ -234,15 +234,21 @@ def test_instanced_mesh(scenes):
     assert fp.triangles == 4
     # Which instance each visible pixel sees: triangles 0-1 the first, 2-3 the second.
     for k, e in enumerate(placed):
-        proxy = scenes.grid_plane(f"proxy{k}", 1.0, 1.0, scene=scene)
-        proxy.matrix_world = e.matrix_world
-        bpy.context.view_layer.update()
-        truth = analytic.corner_uvs(cam, proxy, 48, 24)
-        sel = fp.mask & ~fp.clipped & (fp.triangle // 2 == k)
-        assert sel.sum() > 30
-        assert np.abs(fp.quads[sel] - truth[sel]).max() < 1e-6
-        bpy.data.objects.remove(proxy)
+        _check_instance(scenes, scene, cam, fp, k, lambda proxy: setattr(proxy, "matrix_world", e.matrix_world))
     assert (fp.object_index[fp.mask] == 0).all()
+
+
+def _check_instance(scenes, scene, cam, fp, k, place):
+    """Instance k (triangles 2k, 2k+1) against the analytic projection of a
+    real 1 x 1 plane put where place(proxy) puts it."""
+    proxy = scenes.grid_plane(f"proxy{k}", 1.0, 1.0, scene=scene)
+    place(proxy)
+    bpy.context.view_layer.update()
+    truth = analytic.corner_uvs(cam, proxy, 48, 24)
+    sel = fp.mask & ~fp.clipped & (fp.triangle // 2 == k)
+    assert sel.sum() > 30
+    assert np.abs(fp.quads[sel] - truth[sel]).max() < 1e-6
+    bpy.data.objects.remove(proxy)
 
 
 def test_object_selection_and_index(scenes):
@@ -426,14 +432,7 @@ def test_geometry_nodes_instances(scenes):
     assert fp.objects == ("host",) and fp.triangles == 4  # the hidden source is left out
     assert np.array_equal(fpm.footprints(scene, objects=["host"]).quads, fp.quads)
     for k, x in enumerate((-0.7, 0.7)):
-        proxy = scenes.grid_plane(f"proxy{k}", 1.0, 1.0, scene=scene)
-        proxy.location = (x, 0, 0)
-        bpy.context.view_layer.update()
-        truth = analytic.corner_uvs(cam, proxy, 48, 24)
-        sel = fp.mask & ~fp.clipped & (fp.triangle // 2 == k)
-        assert sel.sum() > 30
-        assert np.abs(fp.quads[sel] - truth[sel]).max() < 1e-6
-        bpy.data.objects.remove(proxy)
+        _check_instance(scenes, scene, cam, fp, k, lambda proxy: setattr(proxy, "location", (x, 0, 0)))
 
 
 def test_package_level_names(scenes):
