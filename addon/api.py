@@ -92,6 +92,12 @@ class MipMap:
         """Number of levels, level 0 (the texture) to the 1x1 top."""
         return self._native.levels
 
+    @property
+    def pyramid_built(self) -> bool:
+        """Whether levels 1 and up have been computed: they are, once, the
+        first time a mode that reads them (or :meth:`level`) needs them."""
+        return self._native.pyramid_built
+
     def level(self, l: int) -> np.ndarray:
         """A copy of level ``l`` as float32 (h, w, C), row 0 at v = 0."""
         return self._native.level(l)

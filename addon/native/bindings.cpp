@@ -31,6 +31,10 @@ std::shared_ptr<MipMap> make_mipmap(const F32& texels, Wrap wrap_u, Wrap wrap_v)
 
 py::array_t<float> level_array(const MipMap& mip, int l) {
     if (l < 0 || l >= mip.levels()) throw py::index_error("level out of range");
+    if (l > 0) {
+        py::gil_scoped_release release;
+        mip.build_pyramid();
+    }
     const Level& lv = mip.level(l);
     const int C = mip.channels();
     py::array_t<float> out({lv.height, lv.width, C});
@@ -179,6 +183,7 @@ PYBIND11_MODULE(_native, m) {
         .def(py::init(&make_mipmap), py::arg("texels"), py::arg("wrap_u"), py::arg("wrap_v"))
         .def_property_readonly("levels", &MipMap::levels)
         .def_property_readonly("channels", &MipMap::channels)
+        .def_property_readonly("pyramid_built", &MipMap::pyramid_built)
         .def_property_readonly("wrap_u", &MipMap::wrap_u)
         .def_property_readonly("wrap_v", &MipMap::wrap_v)
         .def("level_shape", [](const MipMap& mip, int l) {

@@ -70,6 +70,10 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
 
 void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& opt,
                   const FilterOutput& out) {
+    // Level 0 is all that these modes read; the others need the pyramid.
+    const bool level0_only = opt.mode == Mode::Nearest || opt.mode == Mode::Bilinear ||
+                             opt.mode == Mode::Reference || opt.mode == Mode::Supersample;
+    if (!level0_only) mip.build_pyramid();
     FFMFilter ffm(mip, opt);
     auto run = [&](auto&& sample) { run_batch(mip, quads, n, opt.threads, out, sample); };
     switch (opt.mode) {

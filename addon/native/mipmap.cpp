@@ -40,10 +40,8 @@ Color4 reduce(const Color4* a, const Color4* b, const Color4* c, const Tap& t) {
     return r;
 }
 
-Level reduce_level(const Level& src) {
-    Level dst;
-    dst.width = std::max(1, (src.width + 1) / 2);
-    dst.height = std::max(1, (src.height + 1) / 2);
+// Fills dst (its size already set) from the level below it.
+void reduce_level(const Level& src, Level& dst) {
 
     // Reduce rows (u), then columns (v): the box is separable.
     const std::vector<Tap> tu = reduction_taps(src.width, dst.width);
@@ -66,7 +64,6 @@ Level reduce_level(const Level& src) {
                 reduce(s, t.count > 1 ? s + dst.width : s, t.count > 2 ? s + 2 * dst.width : s, t);
         }
     }
-    return dst;
 }
 
 }  // namespace
@@ -84,8 +81,19 @@ MipMap::MipMap(const float* texels, int height, int width, int channels, Wrap wr
         for (int c = 0; c < channels; ++c) base.texels[k].v[c] = texels[k * channels + c];
     levels_.push_back(std::move(base));
 
-    while (levels_.back().width > 1 || levels_.back().height > 1)
-        levels_.push_back(reduce_level(levels_.back()));
+    while (levels_.back().width > 1 || levels_.back().height > 1) {
+        Level next;
+        next.width = std::max(1, (levels_.back().width + 1) / 2);
+        next.height = std::max(1, (levels_.back().height + 1) / 2);
+        levels_.push_back(std::move(next));
+    }
+}
+
+void MipMap::build_pyramid() const {
+    std::call_once(pyramid_once_, [this] {
+        for (size_t l = 1; l < levels_.size(); ++l) reduce_level(levels_[l - 1], levels_[l]);
+        pyramid_built_ = true;
+    });
 }
 
 const RowPrefix& MipMap::row_prefix() const {

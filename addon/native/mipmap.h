@@ -1,5 +1,8 @@
 // The MIPmap pyramid: level 0 is the texture, each next level halves both axes
-// (an axis of one texel stays one texel) down to 1x1.
+// (an axis of one texel stays one texel) down to 1x1. Every level's size is
+// known from the start; the texels of levels 1 and up are computed only when a
+// mode that reads them first runs (build_pyramid), so nearest, bilinear,
+// reference and supersample never pay for them.
 //
 // Odd sizes: level l+1 has ceil(n/2) texels on an axis of n, and its texel k
 // covers the same UV interval [k/n', (k+1)/n'] as every texel grid does; its
@@ -9,6 +12,7 @@
 // level-l texel still spans W0/Wl level-0 texels (2^l for power-of-two sizes).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -65,7 +69,14 @@ class MipMap {
 
     int levels() const { return static_cast<int>(levels_.size()); }
     int channels() const { return channels_; }
+    // Level l; its texels exist for l > 0 only after build_pyramid() (width and
+    // height always do).
     const Level& level(int l) const { return levels_[l]; }
+
+    // Computes levels 1 and up, once; thread-safe. Call before any filter that
+    // reads them starts its threads.
+    void build_pyramid() const;
+    bool pyramid_built() const { return pyramid_built_.load(); }
     Wrap wrap_u() const { return wrap_u_; }
     Wrap wrap_v() const { return wrap_v_; }
 
@@ -80,10 +91,11 @@ class MipMap {
     const RowPrefix& row_prefix() const;
 
   private:
-    std::vector<Level> levels_;
+    mutable std::vector<Level> levels_;  // sizes set at construction, texels of l > 0 by build_pyramid
     int channels_;
     Wrap wrap_u_, wrap_v_;
-    mutable std::once_flag prefix_once_;
+    mutable std::once_flag pyramid_once_, prefix_once_;
+    mutable std::atomic<bool> pyramid_built_{false};
     mutable std::unique_ptr<RowPrefix> prefix_;
 };
 
