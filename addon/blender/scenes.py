@@ -93,16 +93,16 @@ def grid_plane(name: str, size_x: float, size_y: float, *, nx: int = 1, ny: int 
     xs = np.linspace(-size_x / 2, size_x / 2, nx + 1)
     ys = np.linspace(-size_y / 2, size_y / 2, ny + 1)
     verts = [(x, y, 0.0) for y in ys for x in xs]
-    faces, uvs = [], []
-    for j in range(ny):
-        for i in range(nx):
-            k = j * (nx + 1) + i
-            f = (k, k + 1, k + nx + 2, k + nx + 1)
-            faces.append(f)
-            for v in f:
-                x, y, _ = verts[v]
-                uvs.append((uv_offset[0] + uv_scale[0] * (x / size_x + 0.5), uv_offset[1] + uv_scale[1] * (y / size_y + 0.5)))
+    faces = _grid_faces(nx, ny)
+    uvs = [(uv_offset[0] + uv_scale[0] * (verts[v][0] / size_x + 0.5), uv_offset[1] + uv_scale[1] * (verts[v][1] / size_y + 0.5))
+           for f in faces for v in f]
     return mesh_object(name, verts, faces, uvs, scene=scene, material=material)
+
+
+def _grid_faces(nx: int, ny: int) -> list[tuple[int, int, int, int]]:
+    """Quads of a vertex grid (nx + 1) wide and (ny + 1) high, row by row,
+    counter-clockwise."""
+    return [(k, k + 1, k + nx + 2, k + nx + 1) for j in range(ny) for k in range(j * (nx + 1), j * (nx + 1) + nx)]
 
 
 def add_camera(name: str = "Camera", *, location=(0, 0, 0), rotation=(0, 0, 0), lens: float | None = None,
@@ -262,20 +262,14 @@ def tunnel(*, size: int = 600, texture: int = 1024, radius: float = 1.0, length:
 def uv_sphere_mesh(name: str, radius: float, segments: int, rings: int, scene=None, material=None):
     """A UV sphere with a latitude-longitude UV map (u around from -y, v from
     the south pole); the seam's vertices are doubled so u runs 0..1."""
-    verts, faces, uvs = [], [], []
+    verts = []
     for j in range(rings + 1):
         th = math.pi * j / rings - math.pi / 2
         for i in range(segments + 1):
             ph = 2 * math.pi * i / segments
             verts.append((radius * math.cos(th) * math.sin(ph), -radius * math.cos(th) * math.cos(ph), radius * math.sin(th)))
-    for j in range(rings):
-        for i in range(segments):
-            k = j * (segments + 1) + i
-            f = (k, k + 1, k + segments + 2, k + segments + 1)
-            faces.append(f)
-            for q in f:
-                jj, ii = divmod(q, segments + 1)
-                uvs.append((ii / segments, jj / rings))
+    faces = _grid_faces(segments, rings)
+    uvs = [((q % (segments + 1)) / segments, (q // (segments + 1)) / rings) for f in faces for q in f]
     return mesh_object(name, verts, faces, uvs, scene=scene, material=material)
 
 
