@@ -174,7 +174,7 @@ def report() -> str:
     return "\n".join(lines) + "\n"
 
 
-def generate(out_dir: Path) -> dict[str, str]:
+def generate() -> dict[str, str]:
     """The generated files' texts, by file name (relative to ``tables/``)."""
     return {
         "TABLE1.md": report(),
@@ -186,7 +186,7 @@ def write(out_dir: Path, check: bool = False) -> list[str]:
     """Writes the generated files into ``out_dir`` (or, with ``check``, only
     compares); returns the names that were (or would be) changed."""
     stale = []
-    for name, text in generate(out_dir).items():
+    for name, text in generate().items():
         path = Path(out_dir) / name
         if not path.exists() or path.read_text() != text:
             stale.append(name)

@@ -45,19 +45,6 @@ int ceil_log2(double x) {
     return (bits & ((uint64_t(1) << 52) - 1)) ? e + 1 : e;
 }
 
-struct Box {
-    double lo_x, lo_y, hi_x, hi_y;
-};
-
-Box bounds(const Quad& q) {
-    Box b{q.p[0].x, q.p[0].y, q.p[0].x, q.p[0].y};
-    for (const Vec2& c : q.p) {
-        b.lo_x = std::min(b.lo_x, c.x), b.hi_x = std::max(b.hi_x, c.x);
-        b.lo_y = std::min(b.lo_y, c.y), b.hi_y = std::max(b.hi_y, c.y);
-    }
-    return b;
-}
-
 // Corners snapped at one level: grid coordinates and their extent.
 struct Snapped {
     int gx[4], gy[4];
@@ -175,7 +162,7 @@ const WeightTable& FFMFilter::table(int shape) {
 // snapped corner (a snapped footprint can straddle one texel more than
 // u / 2^level); without it, eq 11's level stands.
 bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
-    const Box box = bounds(q0);
+    const Box box = q0.bounds();
     // Guard: a footprint with no extent on an axis has the extent of a tiny one.
     const double du = std::max(box.hi_x - box.lo_x, 1e-9), dv = std::max(box.hi_y - box.lo_y, 1e-9);
     const int top = mip_.levels() - 1;
@@ -327,7 +314,7 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
     if (!(q > 1)) return sample_bilinear(mip_, fp);
     // Near-isotropic: trilinear's square q x q is close to the true area.
     const Quad q0 = to_level0(mip_, fp.uv);
-    const double area = 0.5 * std::fabs(q0.signed_area2());
+    const double area = polygon_area(q0.p, 4);
     if (q * q <= opt_.isotropy_limit * area) return sample_trilinear(mip_, fp);
 
     Plan one;
@@ -358,7 +345,7 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
         Plan ph[2];
         if (plan(h[0], true, ph[0]) && plan(h[1], true, ph[1]) && std::max(ph[0].level, ph[1].level) < one.level) {
             const Sample s0 = execute(ph[0]), s1 = execute(ph[1]);
-            const double a0 = 0.5 * std::fabs(h[0].signed_area2()), a1 = 0.5 * std::fabs(h[1].signed_area2());
+            const double a0 = polygon_area(h[0].p, 4), a1 = polygon_area(h[1].p, 4);
             const float f = a0 + a1 > 0 ? static_cast<float>(a1 / (a0 + a1)) : 0.5f;
             Sample r;
             r.color = lerp(s0.color, s1.color, f);
@@ -379,8 +366,8 @@ Sample FFMFilter::exact(const Footprint& fp) {
     if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
     const Quad q = q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y);
     const QuadRegion region = quad_region(q);
-    const Box box = bounds(q);
-    if (region.empty(std::max(box.hi_x - box.lo_x, box.hi_y - box.lo_y))) return edge_mean(mip_, p.level, q);
+    const Box box = q.bounds();
+    if (region.empty(box.extent())) return edge_mean(mip_, p.level, q);
     const int x0 = static_cast<int>(std::floor(box.lo_x)), y0 = static_cast<int>(std::floor(box.lo_y));
     const int w = std::max(1, static_cast<int>(std::ceil(box.hi_x)) - x0);
     const int h = std::max(1, static_cast<int>(std::ceil(box.hi_y)) - y0);

@@ -74,19 +74,15 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
     const Quad q = fp.uv.scaled(s.x, s.y);
     const QuadRegion region = quad_region(q);
-    double lo_x = q.p[0].x, hi_x = lo_x, lo_y = q.p[0].y, hi_y = lo_y;
-    for (const Vec2& c : q.p) {
-        lo_x = std::min(lo_x, c.x), hi_x = std::max(hi_x, c.x);
-        lo_y = std::min(lo_y, c.y), hi_y = std::max(hi_y, c.y);
-    }
-    if (region.empty(std::max(hi_x - lo_x, hi_y - lo_y))) return edge_mean(mip, 0, q);
+    const Box box = q.bounds();
+    if (region.empty(box.extent())) return edge_mean(mip, 0, q);
 
     const RowPrefix& rp = mip.row_prefix();
     const int C = rp.channels, H = rp.height;
     // Running sums are taken relative to the column left of the quad: a per-row
     // constant integrates to zero around a closed loop, and this keeps the
     // terms small where the quad is far from column 0.
-    const int i_ref = static_cast<int>(std::floor(lo_x));
+    const int i_ref = static_cast<int>(std::floor(box.lo_x));
     // The integral is of t - anchor, so a constant texture gives exactly zero
     // (running sums of one float value are exact in double) and the mean comes
     // back exactly as that value.

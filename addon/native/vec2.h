@@ -4,6 +4,7 @@
 // the origin (u = 1e4 under repeat wrap) would lose whole texels in float.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -26,14 +27,24 @@ inline double cross(Vec2 a, Vec2 b) { return a.x * b.y - a.y * b.x; }
 inline double length(Vec2 a) { return std::sqrt(dot(a, a)); }
 inline Vec2 lerp(Vec2 a, Vec2 b, double t) { return a + (b - a) * t; }
 
+struct Box {
+    double lo_x, lo_y, hi_x, hi_y;
+    double extent() const { return std::max(hi_x - lo_x, hi_y - lo_y); }  // longer side
+};
+
 // A pixel footprint: four texture-space corners in order around the pixel,
 // either orientation, any starting corner.
 struct Quad {
     Vec2 p[4];
 
-    // Twice the signed (shoelace) area; positive for counter-clockwise corners.
-    double signed_area2() const {
-        return cross(p[0], p[1]) + cross(p[1], p[2]) + cross(p[2], p[3]) + cross(p[3], p[0]);
+    // The corners' bounding box.
+    Box bounds() const {
+        Box b{p[0].x, p[0].y, p[0].x, p[0].y};
+        for (const Vec2& c : p) {
+            b.lo_x = std::min(b.lo_x, c.x), b.hi_x = std::max(b.hi_x, c.x);
+            b.lo_y = std::min(b.lo_y, c.y), b.hi_y = std::max(b.hi_y, c.y);
+        }
+        return b;
     }
     Quad scaled(double sx, double sy) const {
         Quad q;
