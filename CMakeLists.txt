@@ -16,7 +16,6 @@ pybind11_add_module(_native
   addon/native/mipmap.cpp
   addon/native/tables.cpp
   addon/native/filter.cpp
-  addon/native/filters_basic.cpp
   addon/native/footprint_assembly.cpp
   addon/native/ffm.cpp
   addon/native/ewa.cpp

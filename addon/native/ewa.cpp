@@ -5,7 +5,7 @@
 #include <array>
 #include <cmath>
 
-#include "filters.h"
+#include "sampling.h"
 
 namespace ffmip {
 

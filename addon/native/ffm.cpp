@@ -9,11 +9,10 @@
 #include <algorithm>
 #include <climits>
 #include <cstdint>
-#include <cstring>
 #include <cmath>
 
 #include "coverage.h"
-#include "filters.h"
+#include "sampling.h"
 
 namespace ffmip {
 
@@ -28,22 +27,6 @@ struct FFMFilter::Plan {
 };
 
 namespace {
-
-// floor(log2 x) and ceil(log2 x) for finite x > 0 read off the exponent and
-// mantissa bits (exact at powers of two, no libm call on the hot path).
-// Subnormals cannot occur: callers pass ratios of extents clamped to >= 1e-9.
-int floor_log2(double x) {
-    uint64_t bits;
-    std::memcpy(&bits, &x, sizeof bits);
-    return static_cast<int>((bits >> 52) & 0x7ff) - 1023;
-}
-
-int ceil_log2(double x) {
-    uint64_t bits;
-    std::memcpy(&bits, &x, sizeof bits);
-    const int e = static_cast<int>((bits >> 52) & 0x7ff) - 1023;
-    return (bits & ((uint64_t(1) << 52) - 1)) ? e + 1 : e;
-}
 
 // Corners snapped at one level: grid coordinates and their extent.
 struct Snapped {
@@ -130,7 +113,9 @@ void split(const FFMFilter::Plan& p, int tri[2][3]) {
 }  // namespace
 
 FFMFilter::FFMFilter(const MipMap& mip, const FilterOptions& opt)
-    : mip_(mip), opt_(opt), shapes_(window_shapes(opt.M)) {
+    : mip_(mip), opt_(opt) {
+    for (const auto& [a, b] : window_shapes(opt.M))
+        shapes_.push_back({a, b, 1.0 / a, 1.0 / b, double(a) / b, double(b) / a});
     const Vec2 s0 = texel_scale(mip, 0);
     for (int l = 0; l < mip.levels(); ++l) {
         const Vec2 sl = texel_scale(mip, l);
@@ -144,8 +129,8 @@ const WeightTable& FFMFilter::table(int shape) {
         TableSpec spec;
         spec.M = opt_.M;
         spec.snapping = opt_.snapping;
-        spec.a = shapes_[shape].first;
-        spec.b = shapes_[shape].second;
+        spec.a = shapes_[shape].a;
+        spec.b = shapes_[shape].b;
         t = &TableCache::instance().get(spec);
         tables_[shape].store(t, std::memory_order_release);
     }
@@ -163,7 +148,8 @@ const WeightTable& FFMFilter::table(int shape) {
 // u / 2^level); without it, eq 11's level stands.
 bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     const Box box = q0.bounds();
-    // Guard: a footprint with no extent on an axis has the extent of a tiny one.
+    // Guard: a footprint with no extent on an axis has the extent of a tiny
+    // one (which also keeps the ratios below normal numbers for floor_log2).
     const double du = std::max(box.hi_x - box.lo_x, 1e-9), dv = std::max(box.hi_y - box.lo_y, 1e-9);
     const int top = mip_.levels() - 1;
     const int last = static_cast<int>(shapes_.size()) - 1;
@@ -173,19 +159,21 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
 
     const int n = i1 - i0 + 1;  // candidates: one where a* is off the end of the shapes
 
-    // Eq 11's level of each candidate, and its aspect error.
+    // Eq 11's level of each candidate, and its aspect error. a and b are powers
+    // of two, so du / a is du * (1 / a) bit for bit and (a dv) / (b du) is
+    // (a / b) (dv / du): two divisions serve every candidate.
+    const double rho = dv / du, inv_rho = 1 / rho;
     int level[2] = {0, 0};
     double aspect[2] = {0, 0};
     for (int k = 0; k < n; ++k) {
-        const int a = shapes_[i0 + k].first, b = shapes_[i0 + k].second;
-        const double need = std::max(du / a, dv / b);
+        const Shape& sh = shapes_[i0 + k];
+        const double need = std::max(du * sh.inv_a, dv * sh.inv_b);
         level[k] = need > 1 ? std::min(ceil_log2(need), top) : 0;
-        const double r = (a * dv) / (b * du);
-        aspect[k] = std::max(r, 1 / r);
+        aspect[k] = std::max(sh.a_over_b * rho, sh.b_over_a * inv_rho);
     }
     auto choose = [&](int k, int l) {
         best.shape = i0 + k;
-        best.a = shapes_[best.shape].first, best.b = shapes_[best.shape].second;
+        best.a = shapes_[best.shape].a, best.b = shapes_[best.shape].b;
         best.level = l;
     };
     if (!fit) {
@@ -200,7 +188,7 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
         const Snapped s = snap(q0, level_scale_[l], opt_.snapping);
         int k = -1;
         for (int c = 0; c < n; ++c)
-            if (level[c] <= l && fits(s, opt_.snapping, shapes_[i0 + c].first, shapes_[i0 + c].second) &&
+            if (level[c] <= l && fits(s, opt_.snapping, shapes_[i0 + c].a, shapes_[i0 + c].b) &&
                 (k < 0 || aspect[c] < aspect[k]))
                 k = c;
         if (k >= 0) {
@@ -214,9 +202,9 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     // other shape that holds it there, before giving up.
     const Snapped s = snap(q0, level_scale_[top], opt_.snapping);
     for (int c = 0; c <= last; ++c)
-        if (fits(s, opt_.snapping, shapes_[c].first, shapes_[c].second)) {
+        if (fits(s, opt_.snapping, shapes_[c].a, shapes_[c].b)) {
             best.shape = c;
-            best.a = shapes_[c].first, best.b = shapes_[c].second;
+            best.a = shapes_[c].a, best.b = shapes_[c].b;
             best.level = top;
             place(s, opt_.snapping, best);
             return true;

@@ -5,12 +5,13 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstring>
 #include <exception>
 #include <mutex>
 #include <thread>
 #include <vector>
 
-#include "filters.h"
+#include "sampling.h"
 
 namespace ffmip {
 
@@ -58,7 +59,11 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
             Sample s;  // Invalid: colour 0, level 0, no texels
             if (make_footprint(mip, quads + 8 * k, fp)) s = sample(fp);
             float* color = out.colors + k * C;
-            for (int c = 0; c < C; ++c) color[c] = s.color.v[c];
+            if (C == 4) {
+                std::memcpy(color, s.color.v, sizeof s.color.v);  // one 16-byte store
+            } else {
+                for (int c = 0; c < C; ++c) color[c] = s.color.v[c];
+            }
             out.level[k] = s.level;
             out.texels[k] = s.texels;
             out.path[k] = static_cast<uint8_t>(s.path);

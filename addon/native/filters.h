@@ -20,21 +20,8 @@ struct Sample {
     Path path = Path::Invalid;
 };
 
-// ---- Sampling primitives (filters_basic.cpp) ---------------------------------------
-
-// Bilinear interpolation of level l at a UV point; adds its fetches to texels.
-Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels);
-// Trilinear: bilinear in floor(lambda) and the next level, lerp by the fraction.
-Color4 trilinear_at(const MipMap& mip, double lambda, Vec2 uv, int32_t& texels);
-// Trilinear's level (eqs 4-5): log2 of the longer derivative in level-0 texels,
-// clamped to the pyramid.
-double trilinear_lambda(const MipMap& mip, const Footprint& fp);
-// Texels per UV unit on each axis of level l: (width, height).
-Vec2 texel_scale(const MipMap& mip, int l);
-
-Sample sample_nearest(const MipMap& mip, const Footprint& fp);
-Sample sample_bilinear(const MipMap& mip, const Footprint& fp);
-Sample sample_trilinear(const MipMap& mip, const Footprint& fp);
+// Nearest, bilinear and trilinear, and the sampling primitives the other
+// filters build on, are inline in sampling.h.
 
 // ---- Exact integrals (reference.cpp) ------------------------------------------------
 
@@ -76,7 +63,12 @@ class FFMFilter {
 
     const MipMap& mip_;
     const FilterOptions& opt_;
-    std::vector<std::pair<int, int>> shapes_;
+    // A table shape a x b (powers of two) and the exact factors plan() uses.
+    struct Shape {
+        int a, b;
+        double inv_a, inv_b, a_over_b, b_over_a;
+    };
+    std::vector<Shape> shapes_;
     std::vector<Vec2> level_scale_;  // level-l texels per level-0 texel, per axis
     std::atomic<const WeightTable*> tables_[8] = {};
 };

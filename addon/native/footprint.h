@@ -23,11 +23,11 @@ struct Footprint {
 // finite or lies beyond 2^28 level-0 texels from the origin, where texel
 // indices would come close to overflowing int.
 inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& fp) {
-    // Written so that NaN and Inf fail the test too.
-    const Level& l0 = mip.level(0);
-    const double limit = double(1 << 28) / std::max(l0.width, l0.height);
-    for (int k = 0; k < 8; ++k)
-        if (!(std::fabs(corners[k]) <= limit)) return false;
+    // One branch for all eight coordinates; written so that NaN and Inf fail.
+    const double limit = mip.uv_limit();
+    bool in_range = true;
+    for (int k = 0; k < 8; ++k) in_range &= std::fabs(corners[k]) <= limit;
+    if (!in_range) return false;
     for (int k = 0; k < 4; ++k) fp.uv.p[k] = {corners[2 * k], corners[2 * k + 1]};
 
     // Shift by whole periods so the corners sit near [0, 1]: the filters then

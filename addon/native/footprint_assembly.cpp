@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "filters.h"
+#include "sampling.h"
 
 namespace ffmip {
 

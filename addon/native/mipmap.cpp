@@ -69,7 +69,8 @@ void reduce_level(const Level& src, Level& dst) {
 }  // namespace
 
 MipMap::MipMap(const float* texels, int height, int width, int channels, Wrap wrap_u, Wrap wrap_v)
-    : channels_(channels), wrap_u_(wrap_u), wrap_v_(wrap_v) {
+    : channels_(channels), wrap_u_(wrap_u), wrap_v_(wrap_v),
+      uv_limit_(double(1 << 28) / std::max(1, std::max(width, height))) {
     if (height < 1 || width < 1) throw std::invalid_argument("texels must be at least 1x1");
     if (channels < 1 || channels > 4) throw std::invalid_argument("texels must have 1 to 4 channels");
 

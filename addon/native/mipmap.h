@@ -79,6 +79,9 @@ class MipMap {
     bool pyramid_built() const { return pyramid_built_.load(); }
     Wrap wrap_u() const { return wrap_u_; }
     Wrap wrap_v() const { return wrap_v_; }
+    // Largest |u| or |v| a footprint corner may have: 2^28 level-0 texels from
+    // the origin, well inside int's range for texel indices at any level.
+    double uv_limit() const { return uv_limit_; }
 
     // Texel (i, j) of level l with the wrap rules applied.
     Color4 texel(int l, int i, int j) const {
@@ -94,6 +97,7 @@ class MipMap {
     mutable std::vector<Level> levels_;  // sizes set at construction, texels of l > 0 by build_pyramid
     int channels_;
     Wrap wrap_u_, wrap_v_;
+    double uv_limit_;
     mutable std::once_flag pyramid_once_, prefix_once_;
     mutable std::atomic<bool> pyramid_built_{false};
     mutable std::unique_ptr<RowPrefix> prefix_;

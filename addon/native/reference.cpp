@@ -10,7 +10,7 @@
 #include <cmath>
 
 #include "coverage.h"
-#include "filters.h"
+#include "sampling.h"
 
 namespace ffmip {
 

@@ -80,6 +80,23 @@ def test_nearest_bilinear_trilinear_match_numpy(wrap, h, w):
     assert (rt.path == int(ffmip.Path.TRILINEAR)).all()
 
 
+def test_trilinear_level_is_exact_at_powers_of_two():
+    """Trilinear's log2 is computed from the bits of q^2: a square of 2^k
+    texels must land exactly on level k (one level read, four texels), and
+    sizes in between within float precision of 0.5 log2(q^2)."""
+    tex = random_texture(256, 256, 4, seed=5)
+    mip = ffmip.MipMap(tex)
+    sides = np.concatenate([2.0 ** np.arange(0, 9), np.geomspace(1.01, 250, 200)])
+    centre = np.array([0.3, 0.6])
+    unit = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
+    q = centre + unit[None] * (sides[:, None, None] / 256)
+    r = ffmip.filter(mip, q, mode="trilinear")
+    want = np.minimum(np.log2(sides), mip.levels - 1)
+    np.testing.assert_array_equal(r.level[:9], want[:9].astype(np.float32))
+    assert (r.texels[:9] == 4).all()
+    np.testing.assert_allclose(r.level, want, rtol=0, atol=1e-6)
+
+
 @pytest.mark.parametrize("wrap", WRAPS)
 @pytest.mark.parametrize("n", [1, 3, 8])
 def test_supersample_matches_numpy(wrap, n):

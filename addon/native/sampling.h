@@ -1,17 +1,25 @@
-// Point, bilinear and trilinear sampling.
+// Point, bilinear and trilinear sampling: the three basic modes, and the
+// primitives that footprint assembly, EWA, FFM's fallbacks and the reference's
+// degenerate cases build on. Inline, so every mode's batch loop compiles them
+// into its own body.
+#pragma once
+
 #include <algorithm>
 #include <cmath>
 
 #include "filters.h"
+#include "log2.h"
 
 namespace ffmip {
 
-Vec2 texel_scale(const MipMap& mip, int l) {
+// Texels per UV unit on each axis of level l: (width, height).
+inline Vec2 texel_scale(const MipMap& mip, int l) {
     const Level& lv = mip.level(l);
     return {static_cast<double>(lv.width), static_cast<double>(lv.height)};
 }
 
-Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
+// Bilinear interpolation of level l at a UV point; adds its fetches to texels.
+inline Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
     const Level& lv = mip.level(l);
     // Texel centres sit at half-integers: shift so they land on integers.
     const double x = uv.x * lv.width - 0.5, y = uv.y * lv.height - 0.5;
@@ -19,8 +27,9 @@ Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
     const float tx = static_cast<float>(x - fx), ty = static_cast<float>(y - fy);
     const int i0 = static_cast<int>(fx), j0 = static_cast<int>(fy);
     texels += 4;
-    if (i0 >= 0 && j0 >= 0 && i0 + 1 < lv.width && j0 + 1 < lv.height) {
-        // Inside the level: no wrap to apply.
+    // Inside the level (one unsigned compare per axis): no wrap to apply.
+    if (static_cast<unsigned>(i0) < static_cast<unsigned>(lv.width - 1) &&
+        static_cast<unsigned>(j0) < static_cast<unsigned>(lv.height - 1)) {
         const Color4* row0 = &lv.at(i0, j0);
         const Color4* row1 = row0 + lv.width;
         return lerp(lerp(row0[0], row0[1], tx), lerp(row1[0], row1[1], tx), ty);
@@ -35,24 +44,26 @@ Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
     return lerp(bottom, top, ty);
 }
 
-double trilinear_lambda(const MipMap& mip, const Footprint& fp) {
+// Trilinear's level (eqs 4-5): log2 of the longer derivative in level-0
+// texels, clamped to the pyramid; 0 for magnified and zero-size footprints.
+inline double trilinear_lambda(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
     const Vec2 a{fp.r1.x * s.x, fp.r1.y * s.y}, b{fp.r2.x * s.x, fp.r2.y * s.y};
     const double q2 = std::max(dot(a, a), dot(b, b));  // q^2: log2 q = log2(q^2) / 2, no square root
-    // Magnified (q < 1) and zero-size footprints use level 0.
     if (!(q2 > 1)) return 0.0;
-    return std::min(0.5 * std::log2(q2), static_cast<double>(mip.levels() - 1));
+    return std::min(0.5 * log2_fast(q2), static_cast<double>(mip.levels() - 1));
 }
 
-Color4 trilinear_at(const MipMap& mip, double lambda, Vec2 uv, int32_t& texels) {
-    const int l = static_cast<int>(std::floor(lambda));
+// Trilinear: bilinear in floor(lambda) and the next level, lerp by the fraction.
+inline Color4 trilinear_at(const MipMap& mip, double lambda, Vec2 uv, int32_t& texels) {
+    const int l = static_cast<int>(lambda);  // lambda >= 0: truncation is floor
     const float f = static_cast<float>(lambda - l);
     const Color4 fine = bilinear_at(mip, l, uv, texels);
     if (f == 0.f || l + 1 >= mip.levels()) return fine;
     return lerp(fine, bilinear_at(mip, l + 1, uv, texels), f);
 }
 
-Sample sample_nearest(const MipMap& mip, const Footprint& fp) {
+inline Sample sample_nearest(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
     // floor puts a centre on a texel boundary in the texel to its right and top.
     Sample r;
@@ -63,14 +74,14 @@ Sample sample_nearest(const MipMap& mip, const Footprint& fp) {
     return r;
 }
 
-Sample sample_bilinear(const MipMap& mip, const Footprint& fp) {
+inline Sample sample_bilinear(const MipMap& mip, const Footprint& fp) {
     Sample r;
     r.color = bilinear_at(mip, 0, fp.center, r.texels);
     r.path = Path::Bilinear;
     return r;
 }
 
-Sample sample_trilinear(const MipMap& mip, const Footprint& fp) {
+inline Sample sample_trilinear(const MipMap& mip, const Footprint& fp) {
     Sample r;
     const double lambda = trilinear_lambda(mip, fp);
     r.color = trilinear_at(mip, lambda, fp.center, r.texels);
