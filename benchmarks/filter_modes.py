@@ -19,10 +19,14 @@ import os
 import platform
 import time
 
-import numpy as np
+# Before numpy loads: OpenBLAS's idle worker threads spin for a while after any
+# BLAS call and would compete with the all-threads timings. Nothing here needs them.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import ffmip
-from ffmip import synthetic
+import numpy as np  # noqa: E402
+
+import ffmip  # noqa: E402
+from ffmip import synthetic  # noqa: E402
 
 # (label, mode, keyword arguments)
 CONFIGS = [

@@ -15,6 +15,7 @@ Needs valgrind on PATH.
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import subprocess
@@ -34,10 +35,12 @@ for _ in range(int(sys.argv[3])):
 
 
 def total_instructions(mode: str, pixels: int, runs: int, out: Path) -> int:
+    # A fixed hash seed, and OpenBLAS without worker threads (callgrind counts
+    # every thread, and idle BLAS workers spin), so the counts repeat exactly.
     subprocess.run(
         ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, "-c", CHILD, mode,
          str(pixels), str(runs)],
-        check=True, capture_output=True,
+        check=True, capture_output=True, env={**os.environ, "PYTHONHASHSEED": "0", "OPENBLAS_NUM_THREADS": "1"},
     )
     match = re.search(r"^(?:summary|totals):\s*(\d+)", out.read_text(), re.M)
     if not match:
