@@ -38,6 +38,7 @@ CONFIGS = [
     ("ffm M=16", "ffm", {"M": 16}),
     ("ffm M=16 float", "ffm", {"M": 16, "weights": "float"}),
     ("ffm M=16 I", "ffm", {"M": 16, "snapping": "integer"}),
+    ("ffm M=16 box", "ffm", {"M": 16, "collapsed": "box"}),
     ("ffm M=32", "ffm", {"M": 32}),
     ("ffm M=64", "ffm", {"M": 64}),
     ("ffm_adaptive M=16", "ffm_adaptive", {"M": 16}),

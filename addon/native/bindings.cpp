@@ -137,6 +137,7 @@ PYBIND11_MODULE(_native, m) {
 
     py::enum_<Wrap>(m, "Wrap").value("repeat", Wrap::Repeat).value("clamp", Wrap::Clamp).value("black", Wrap::Black);
     py::enum_<Snapping>(m, "Snapping").value("midpoint", Snapping::Midpoint).value("integer", Snapping::Integer);
+    py::enum_<Collapsed>(m, "Collapsed").value("exact", Collapsed::Exact).value("box", Collapsed::Box);
     py::enum_<ExactWindow>(m, "ExactWindow").value("eq11", ExactWindow::Eq11).value("fit", ExactWindow::Fit);
     py::enum_<Mode>(m, "Mode")
         .value("nearest", Mode::Nearest)
@@ -173,6 +174,7 @@ PYBIND11_MODULE(_native, m) {
         .def_readwrite("byte_weights", &FilterOptions::byte_weights)
         .def_readwrite("isotropy_limit", &FilterOptions::isotropy_limit)
         .def_readwrite("two_windows", &FilterOptions::two_windows)
+        .def_readwrite("collapsed", &FilterOptions::collapsed)
         .def_readwrite("exact_window", &FilterOptions::exact_window)
         .def_readwrite("ewa_max_anisotropy", &FilterOptions::ewa_max_anisotropy)
         .def_readwrite("fa_max_probes", &FilterOptions::fa_max_probes)

@@ -218,7 +218,8 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
 namespace {
 
 template <class W>
-Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M) {
+Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M,
+                     Collapsed collapsed) {
     // Eq 13's W1 + W2, once per texel; a triangle with no area has no vector.
     float w[64];
     bool any = false;
@@ -236,8 +237,10 @@ Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, c
     r.texels = M;
     r.path = Path::FFM;
     if (!any) {
-        // The snapped footprint has no area: a box over the texels its corners span.
+        // The snapped footprint has no area. Collapsed::Exact: the caller
+        // filters it; Collapsed::Box: a box over the texels its corners span.
         r.path = Path::FFMCollapsed;
+        if (collapsed == Collapsed::Exact) return r;
         WeightedMean mean(texel(0, 0));
         for (int y = 0; y <= p.span[1]; ++y)
             for (int x = 0; x <= p.span[0]; ++x) mean.add(texel(x, y), 1.f);
@@ -256,19 +259,28 @@ Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, c
 
 }  // namespace
 
-Sample FFMFilter::execute(const Plan& p) {
+Sample FFMFilter::execute(const Plan& p, const Quad& q0, const Footprint& fp) {
     const WeightTable& t = table(p.shape);
     int tri[2][3];
     split(p, tri);
     auto corners = [&](int k, int c) { return p.pos[tri[k][c]]; };
+    Sample r;
     if (opt_.byte_weights) {
         const uint8_t* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.byte_weights);
         const uint8_t* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.byte_weights);
-        return filter_window(mip_, p, w1, w2, opt_.M);
+        r = filter_window(mip_, p, w1, w2, opt_.M, opt_.collapsed);
+    } else {
+        const float* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.weights);
+        const float* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.weights);
+        r = filter_window(mip_, p, w1, w2, opt_.M, opt_.collapsed);
     }
-    const float* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.weights);
-    const float* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.weights);
-    return filter_window(mip_, p, w1, w2, opt_.M);
+    if (r.path == Path::FFMCollapsed && opt_.collapsed == Collapsed::Exact) {
+        // Snapping took all the area: the tables hold nothing for this
+        // footprint, so its exact coverage at the same level stands in.
+        r = exact_at(q0, p.level, fp);
+        if (r.path != Path::LevelFallback) r.path = Path::FFMCollapsed;
+    }
+    return r;
 }
 
 namespace {
@@ -288,8 +300,9 @@ Sample level_fallback(const MipMap& mip, const Footprint& fp) {
 
 Sample FFMFilter::fixed(const Footprint& fp) {
     Plan p;
-    if (!plan(to_level0(mip_, fp.uv), true, p)) return level_fallback(mip_, fp);
-    return execute(p);
+    const Quad q0 = to_level0(mip_, fp.uv);
+    if (!plan(q0, true, p)) return level_fallback(mip_, fp);
+    return execute(p, q0, fp);
 }
 
 // ---- Adaptive policy (section 3) -----------------------------------------------------
@@ -332,7 +345,7 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
         }
         Plan ph[2];
         if (plan(h[0], true, ph[0]) && plan(h[1], true, ph[1]) && std::max(ph[0].level, ph[1].level) < one.level) {
-            const Sample s0 = execute(ph[0]), s1 = execute(ph[1]);
+            const Sample s0 = execute(ph[0], h[0], fp), s1 = execute(ph[1], h[1], fp);
             const double a0 = polygon_area(h[0].p, 4), a1 = polygon_area(h[1].p, 4);
             const float f = a0 + a1 > 0 ? static_cast<float>(a1 / (a0 + a1)) : 0.5f;
             Sample r;
@@ -343,7 +356,7 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
             return r;
         }
     }
-    return execute(one);
+    return execute(one, q0, fp);
 }
 
 // ---- Exact coverage at FFM's level (beyond the paper) ----------------------------------
@@ -352,10 +365,16 @@ Sample FFMFilter::exact(const Footprint& fp) {
     const Quad q0 = to_level0(mip_, fp.uv);
     Plan p;
     if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
-    const Quad q = q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y);
+    return exact_at(q0, p.level, fp);
+}
+
+Sample FFMFilter::exact_at(const Quad& q0, int level, const Footprint& fp) const {
+    // Canonical labels: the coverage sums then run in one order for every
+    // labelling, so the result is bit-identical whatever the starting corner.
+    const Quad q = canonical(q0).scaled(level_scale_[level].x, level_scale_[level].y);
     const QuadRegion region = quad_region(q);
     const Box box = q.bounds();
-    if (region.empty(box.extent())) return edge_mean(mip_, p.level, q);
+    if (region.empty(box.extent())) return edge_mean(mip_, level, q);
     const int x0 = static_cast<int>(std::floor(box.lo_x)), y0 = static_cast<int>(std::floor(box.lo_y));
     const int w = std::max(1, static_cast<int>(std::ceil(box.hi_x)) - x0);
     const int h = std::max(1, static_cast<int>(std::ceil(box.hi_y)) - y0);
@@ -369,7 +388,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     grid.finish();
 
     Sample r;
-    r.level = static_cast<float>(p.level);
+    r.level = static_cast<float>(level);
     r.path = Path::FFMExact;
     WeightedMean mean(Color4{});
     bool anchored = false;
@@ -377,12 +396,12 @@ Sample FFMFilter::exact(const Footprint& fp) {
         for (int x = 0; x < w; ++x) {
             const float c = static_cast<float>(grid.coverage(x, y));
             if (!(c > 0)) continue;
-            const Color4 t = mip_.texel(p.level, x0 + x, y0 + y);
+            const Color4 t = mip_.texel(level, x0 + x, y0 + y);
             if (!anchored) mean = WeightedMean(t), anchored = true;
             mean.add(t, c);
             ++r.texels;
         }
-    r.color = anchored ? mean.mean() : mip_.texel(p.level, x0, y0);
+    r.color = anchored ? mean.mean() : mip_.texel(level, x0, y0);
     return r;
 }
 

@@ -36,7 +36,7 @@ enum class Path : uint8_t {
     FootprintAssembly = 4,
     FFM = 5,            // one window, table weights
     FFMTwoWindows = 6,  // two windows, up to 2 M texels (paper Fig. 6)
-    FFMCollapsed = 7,   // snapped footprint had no area: box over the snapped corners' texels
+    FFMCollapsed = 7,   // snapped footprint had no area: see Collapsed
     FFMExact = 8,
     EWA = 9,
     Reference = 10,
@@ -44,6 +44,13 @@ enum class Path : uint8_t {
     Degenerate = 12,   // zero-area footprint: length-weighted mean along its edges
     LevelFallback = 13,  // FFM window cannot hold the footprint even at the top level: trilinear
     Invalid = 255,     // a corner is not finite: colour 0, level 0, no texels
+};
+
+// What FFM does with a footprint whose snapped corners enclose no area (they
+// fall on one line or point, so the tables hold no weights for it).
+enum class Collapsed : uint8_t {
+    Exact,  // exact coverage of the unsnapped quad at the same level (default)
+    Box,    // a box over the texels the snapped corners span
 };
 
 enum class ExactWindow : uint8_t {
@@ -64,6 +71,7 @@ struct FilterOptions {
     // ffm_adaptive: split a distorted footprint into two windows (2 M texels)
     // when that reaches a finer level than one window.
     bool two_windows = true;
+    Collapsed collapsed = Collapsed::Exact;
     ExactWindow exact_window = ExactWindow::Eq11;
     // EWA: longest ellipse axis at most this many times the shortest.
     double ewa_max_anisotropy = 16.0;

@@ -53,6 +53,29 @@ struct Quad {
     }
 };
 
+// The same quad with its corners relabelled canonically: of the eight
+// labellings (four starting corners, two orientations), the one whose corner
+// sequence is lexicographically smallest (x, then y). Any labelling of a quad
+// gives the same result, so a computation on it is bit-identical for all.
+inline Quad canonical(const Quad& q) {
+    auto less = [](Vec2 a, Vec2 b) { return a.x != b.x ? a.x < b.x : a.y < b.y; };
+    auto corner = [&](int start, int dir, int k) { return q.p[(start + dir * k + 8) % 4]; };
+    int best_start = 0, best_dir = 1;
+    for (int start = 0; start < 4; ++start)
+        for (int dir = -1; dir <= 1; dir += 2)
+            for (int k = 0; k < 4; ++k) {
+                const Vec2 c = corner(start, dir, k), b = corner(best_start, best_dir, k);
+                if (less(c, b)) {
+                    best_start = start, best_dir = dir;
+                    break;
+                }
+                if (less(b, c)) break;
+            }
+    Quad r;
+    for (int k = 0; k < 4; ++k) r.p[k] = corner(best_start, best_dir, k);
+    return r;
+}
+
 // The mean of the corners, summed in sorted order on each axis so that it is
 // bit-identical for any starting corner or orientation (comparisons against
 // it, like integer snapping's, must not depend on labels).

@@ -105,6 +105,8 @@ def test_bad_quads(mip, quads, exc):
     (dict(weights="half"), ValueError, "weights"),
     (dict(weights=8), TypeError, "weights"),
     (dict(exact_window="grow"), ValueError, "exact_window"),
+    (dict(collapsed="drop"), ValueError, "collapsed"),
+    (dict(collapsed=1), TypeError, "collapsed"),
     (dict(isotropy_limit=0.5), ValueError, "isotropy_limit"),
     (dict(isotropy_limit=float("nan")), ValueError, "isotropy_limit"),
     (dict(isotropy_limit="2"), TypeError, "isotropy_limit"),

@@ -257,8 +257,8 @@ def test_nearest_centre_on_a_texel_boundary_takes_the_right_top_texel():
 
 def test_collapsed_footprint_with_float_weights_is_the_documented_box():
     """A footprint whose snapped corners lie on one line has no snapped area:
-    Path.FFM_COLLAPSED, the box over the texels its snapped corners span, for
-    byte and float weights alike."""
+    Path.FFM_COLLAPSED; with collapsed="box", the box over the texels its
+    snapped corners span, for byte and float weights alike."""
     tex = _tie_texture()
     mip = ffmip.MipMap(tex, "clamp")
     want = tex[0:8, 0].mean()  # column 0, rows 0..7 (2 x 8 window at level 0)
@@ -270,10 +270,44 @@ def test_collapsed_footprint_with_float_weights_is_the_documented_box():
     got = []
     for quad in quads:
         for weights in ("byte", "float"):
-            r = ffmip.filter(mip, _uv(quad, 16, 16)[None], mode="ffm", M=16, weights=weights)
+            r = ffmip.filter(mip, _uv(quad, 16, 16)[None], mode="ffm", M=16, weights=weights, collapsed="box")
             got.append((quad, weights, float(r.colors[0, 0]), ffmip.Path(int(r.path[0])).name))
     bad = [g for g in got if g[2] != pytest.approx(want, abs=1e-4) or g[3] != "FFM_COLLAPSED"]
     assert not bad, f"expected {want} via FFM_COLLAPSED; got {bad}"
+
+
+@pytest.mark.parametrize("mode", ["ffm", "ffm_adaptive"])
+@pytest.mark.parametrize("wrap", ["repeat", "black"])
+def test_collapsed_footprints_are_filtered_exactly_at_ffms_level(mode, wrap):
+    """By default (collapsed="exact") a footprint that snapping leaves with no
+    area is the exact box mean of the unsnapped quad at FFM's level: checked
+    against numpy polygon clipping at the level the pixel reports. Thin
+    needles at grazing angles collapse often."""
+    tex = random_texture(64, 64, 3, seed=11)
+    mip = ffmip.MipMap(tex, wrap)
+    levels = levels_of(mip)
+    rng = np.random.default_rng(4)
+    n = 400
+    centre = rng.uniform(-0.2, 1.2, (n, 1, 2))
+    angle = rng.uniform(0, np.pi, n)
+    along = np.stack([np.cos(angle), np.sin(angle)], 1)[:, None, :] * rng.uniform(4, 40, (n, 1, 1)) / 64
+    across = np.stack([-np.sin(angle), np.cos(angle)], 1)[:, None, :] * rng.uniform(0.05, 0.6, (n, 1, 1)) / 64
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
+    q = centre + corners[None, :, :1] * along / 2 + corners[None, :, 1:] * across / 2
+    r = ffmip.filter(mip, q, mode=mode, M=16)
+    box = ffmip.filter(mip, q, mode=mode, M=16, collapsed="box")
+    hit = np.flatnonzero(r.path == int(P.FFM_COLLAPSED))
+    assert len(hit) > 20, "the set must exercise the collapsed case"
+    assert (box.path[hit] == int(P.FFM_COLLAPSED)).all()
+    for k in hit:
+        level = int(r.level[k])
+        assert r.level[k] == box.level[k]
+        want = R.box_mean(levels[level], q[k], wrap, wrap)
+        np.testing.assert_allclose(r.colors[k], want, atol=2e-5)
+    # The other pixels do not depend on the option (two-window pixels do where
+    # a half collapses).
+    other = ~np.isin(r.path, [int(P.FFM_COLLAPSED), int(P.FFM_TWO_WINDOWS)])
+    np.testing.assert_array_equal(r.colors[other], box.colors[other])
 
 
 @pytest.mark.parametrize("M", [8, 64])
@@ -285,7 +319,12 @@ def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
     r = ffmip.filter(mip, q, mode="ffm", M=M, snapping=snapping)
     table_paths = np.isin(r.path, [int(P.FFM), int(P.FFM_COLLAPSED)])
     assert table_paths.mean() > 0.9
-    assert (r.texels[table_paths] == M).all()
+    assert (r.texels[r.path == int(P.FFM)] == M).all()
+    # collapsed: the exact coverage reads the cells the quad touches at FFM's
+    # level, at most (a + 1)(b + 1) for its a x b window: (M/2 + 1) 3 at most
+    collapsed = r.texels[r.path == int(P.FFM_COLLAPSED)]
+    a_max = M // 2
+    assert ((collapsed >= 1) & (collapsed <= (a_max + 1) * 3)).all()
     lf = r.path == int(P.LEVEL_FALLBACK)
     assert (r.path[~table_paths & ~lf] == 255).sum() == 0
 

@@ -326,9 +326,11 @@ def test_ffm_adaptive_follows_the_documented_policy():
         elif qq * qq > 2.0 * area * (1 + 1e-9):
             assert path in (int(P.FFM), int(P.FFM_COLLAPSED), int(P.FFM_TWO_WINDOWS), int(P.LEVEL_FALLBACK))
             if path == int(P.FFM_TWO_WINDOWS):
-                assert r.texels[k] == 32 and r.level[k] < fixed.level[k]
+                # 16 texels a window, or the cells a collapsed half covers
+                # (at most (a + 1)(b + 1) <= 27 for M = 16)
+                assert 0 < r.texels[k] <= 2 * 27 and r.level[k] < fixed.level[k]
             else:
-                assert np.array_equal(r.colors[k], fixed.colors[k]) and r.texels[k] <= 16
+                assert np.array_equal(r.colors[k], fixed.colors[k]) and r.texels[k] == fixed.texels[k]
             # without two windows it is plain FFM
             assert np.array_equal(one.colors[k], fixed.colors[k])
     paths = set(r.path.tolist())
