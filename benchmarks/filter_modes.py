@@ -130,6 +130,26 @@ def print_table(title, rows, pixels, minified, copy):
             print(f"- {r['config']}: " + ", ".join(f"{k} {v:.1%}" for k, v in sorted(r["paths"].items())))
 
 
+def summary(results):
+    """One line per texture and set: RMSE and time as ratios to trilinear."""
+    def get(tex, fset, cfg, key):
+        return next(r[key] for r in results[tex][fset]["rows"] if r["config"] == cfg)
+
+    print("\n### Summary (RMSE on minified pixels and time, as ratios to trilinear in the same run)\n")
+    print("| texture | set | M=8 | M=16 | M=16 box | M=32 | FA | ffm_exact M=16 | ffm M=16 time "
+          "| ffm_exact time | trilinear Mpx/s (1 thread) | trilinear 2-thread speed-up |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for tex in results:
+        for fset in results[tex]:
+            rmse_ratios = [get(tex, fset, c, "rmse_ratio") for c in
+                           ("ffm M=8", "ffm M=16", "ffm M=16 box", "ffm M=32", "footprint_assembly", "ffm_exact M=16")]
+            times = [get(tex, fset, c, "time_ratio") for c in ("ffm M=16", "ffm_exact M=16")]
+            mpx = 1e3 / get(tex, fset, "trilinear", "ns_1")
+            sp = get(tex, fset, "trilinear", "thread_speedup")
+            cells = [f"{v:.2f}" for v in rmse_ratios + times] + [f"{mpx:.1f}", f"{sp:.2f}"]
+            print(f"| {tex} | {fset} | " + " | ".join(cells) + " |")
+
+
 def claims(results):
     """Paper claims and project targets against the measurements."""
     def get(tex, fset, cfg, key):
@@ -189,6 +209,7 @@ def main():
             copy = copy_ns(quads, args.repeats)
             results[tname][sname] = {"rows": rows, "footprints": len(quads), "minified": minified, "copy_ns": copy}
             print_table(f"{tname} / {sname}", rows, len(quads), minified, copy)
+    summary(results)
     claims(results)
     if args.json:
         with open(args.json, "w") as f:

@@ -237,10 +237,10 @@ Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, c
     r.texels = M;
     r.path = Path::FFM;
     if (!any) {
-        // The snapped footprint has no area. Collapsed::Exact: the caller
+        // The snapped footprint has no area. Collapsed::Edges: the caller
         // filters it; Collapsed::Box: a box over the texels its corners span.
         r.path = Path::FFMCollapsed;
-        if (collapsed == Collapsed::Exact) return r;
+        if (collapsed == Collapsed::Edges) return r;
         WeightedMean mean(texel(0, 0));
         for (int y = 0; y <= p.span[1]; ++y)
             for (int x = 0; x <= p.span[0]; ++x) mean.add(texel(x, y), 1.f);
@@ -259,7 +259,7 @@ Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, c
 
 }  // namespace
 
-Sample FFMFilter::execute(const Plan& p, const Quad& q0, const Footprint& fp) {
+Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     const WeightTable& t = table(p.shape);
     int tri[2][3];
     split(p, tri);
@@ -274,11 +274,14 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0, const Footprint& fp) {
         const float* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.weights);
         r = filter_window(mip_, p, w1, w2, opt_.M, opt_.collapsed);
     }
-    if (r.path == Path::FFMCollapsed && opt_.collapsed == Collapsed::Exact) {
-        // Snapping took all the area: the tables hold nothing for this
-        // footprint, so its exact coverage at the same level stands in.
-        r = exact_at(q0, p.level, fp);
-        if (r.path != Path::LevelFallback) r.path = Path::FFMCollapsed;
+    if (r.path == Path::FFMCollapsed && opt_.collapsed == Collapsed::Edges) {
+        // Snapping took all the area: the footprint is thinner than the
+        // snapping can resolve and the tables hold nothing for it. As for a
+        // flattening quad, the mean along its edges at the same level stands
+        // in: for a needle close to its exact box mean, at the cost of a walk
+        // along its perimeter.
+        r = edge_mean(mip_, p.level, q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y));
+        r.path = Path::FFMCollapsed;
     }
     return r;
 }
@@ -302,7 +305,7 @@ Sample FFMFilter::fixed(const Footprint& fp) {
     Plan p;
     const Quad q0 = to_level0(mip_, fp.uv);
     if (!plan(q0, true, p)) return level_fallback(mip_, fp);
-    return execute(p, q0, fp);
+    return execute(p, q0);
 }
 
 // ---- Adaptive policy (section 3) -----------------------------------------------------
@@ -345,7 +348,7 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
         }
         Plan ph[2];
         if (plan(h[0], true, ph[0]) && plan(h[1], true, ph[1]) && std::max(ph[0].level, ph[1].level) < one.level) {
-            const Sample s0 = execute(ph[0], h[0], fp), s1 = execute(ph[1], h[1], fp);
+            const Sample s0 = execute(ph[0], h[0]), s1 = execute(ph[1], h[1]);
             const double a0 = polygon_area(h[0].p, 4), a1 = polygon_area(h[1].p, 4);
             const float f = a0 + a1 > 0 ? static_cast<float>(a1 / (a0 + a1)) : 0.5f;
             Sample r;
@@ -356,7 +359,7 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
             return r;
         }
     }
-    return execute(one, q0, fp);
+    return execute(one, q0);
 }
 
 // ---- Exact coverage at FFM's level (beyond the paper) ----------------------------------
@@ -365,10 +368,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     const Quad q0 = to_level0(mip_, fp.uv);
     Plan p;
     if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
-    return exact_at(q0, p.level, fp);
-}
-
-Sample FFMFilter::exact_at(const Quad& q0, int level, const Footprint& fp) const {
+    const int level = p.level;
     // Canonical labels: the coverage sums then run in one order for every
     // labelling, so the result is bit-identical whatever the starting corner.
     const Quad q = canonical(q0).scaled(level_scale_[level].x, level_scale_[level].y);
@@ -392,15 +392,20 @@ Sample FFMFilter::exact_at(const Quad& q0, int level, const Footprint& fp) const
     r.path = Path::FFMExact;
     WeightedMean mean(Color4{});
     bool anchored = false;
-    for (int y = 0; y < h; ++y)
+    // Inside the level the cells' texels are read in place; else with the wrap rules.
+    const Level& lv = mip_.level(level);
+    const bool inside = x0 >= 0 && y0 >= 0 && x0 + w <= lv.width && y0 + h <= lv.height;
+    for (int y = 0; y < h; ++y) {
+        const Color4* row = inside ? &lv.at(x0, y0 + y) : nullptr;
         for (int x = 0; x < w; ++x) {
             const float c = static_cast<float>(grid.coverage(x, y));
             if (!(c > 0)) continue;
-            const Color4 t = mip_.texel(level, x0 + x, y0 + y);
+            const Color4 t = inside ? row[x] : mip_.texel(level, x0 + x, y0 + y);
             if (!anchored) mean = WeightedMean(t), anchored = true;
             mean.add(t, c);
             ++r.texels;
         }
+    }
     r.color = anchored ? mean.mean() : mip_.texel(level, x0, y0);
     return r;
 }

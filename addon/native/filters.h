@@ -60,10 +60,7 @@ class FFMFilter {
     bool plan(const Quad& q0, bool fit, Plan& p) const;
     // Filters the planned window with table weights; q0 is the unsnapped quad
     // in level-0 texels, for the collapsed case.
-    Sample execute(const Plan& p, const Quad& q0, const Footprint& fp);
-    // Exact box mean of level l over q0 (level-0 texels), texels of positive
-    // coverage counted; trilinear where the quad spans too many cells there.
-    Sample exact_at(const Quad& q0, int level, const Footprint& fp) const;
+    Sample execute(const Plan& p, const Quad& q0);
     const WeightTable& table(int shape);
 
     const MipMap& mip_;

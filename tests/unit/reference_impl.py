@@ -401,12 +401,12 @@ def split(gx, gy, pos):
 
 
 def ffm(levels, quad_uv, M=16, snapping="midpoint", weights="float", wrap_u="repeat", wrap_v="repeat",
-        tie="right_top", collapsed="exact"):
+        tie="right_top", collapsed="edges"):
     """FFM for one footprint: dict(color, level, path, texels, tris) where path is
     "FFM", "FFM_COLLAPSED" or "LEVEL_FALLBACK" and tris the two triangles'
-    snap-position triples. A collapsed footprint (no snapped area) is the
-    exact box mean at the level ("exact"; texels None, as the count depends on
-    coverage rounding) or the box over the snapped corners' span ("box")."""
+    snap-position triples. A collapsed footprint (no snapped area) is the mean
+    along the unsnapped quad's edges at the level ("edges"; texels None) or
+    the box over the snapped corners' span ("box")."""
     q = period_shift(quad_uv, wrap_u, wrap_v)
     h0, w0 = levels[0].shape[:2]
     q0 = q * [w0, h0]
@@ -431,14 +431,9 @@ def ffm(levels, quad_uv, M=16, snapping="midpoint", weights="float", wrap_u="rep
         wsum += byte_weight(w) if weights == "byte" else w
     fetch = lambda t: texel(levels[l], x0 + t % a, y0 + t // a, wrap_u, wrap_v)  # noqa: E731
     if not (wsum > 0).any():
-        if collapsed == "exact":
-            # coverage.h's QuadRegion::empty: area within rounding of zero
-            extent = float(np.ptp(qt, axis=0).max())
-            if sum(abs(polygon_area(lobe)) for lobe in quad_lobes(qt)) > 1e-12 * extent * extent:
-                color = box_mean(levels[l], q, wrap_u, wrap_v)
-            else:
-                color = edge_mean(levels[l], qt, wrap_u, wrap_v)
-            return dict(color=color, level=l, path="FFM_COLLAPSED", texels=None, tris=tris)
+        if collapsed == "edges":
+            return dict(color=edge_mean(levels[l], qt, wrap_u, wrap_v), level=l, path="FFM_COLLAPSED", texels=None,
+                        tris=tris)
         vals = [fetch(x + y * a) for y in range(span[1] + 1) for x in range(span[0] + 1)]
         return dict(color=np.mean(vals, axis=0), level=l, path="FFM_COLLAPSED", texels=M, tris=tris)
     col = sum(wsum[t] * fetch(t) for t in range(M) if wsum[t] > 0) / wsum.sum()

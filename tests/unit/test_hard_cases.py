@@ -278,11 +278,12 @@ def test_collapsed_footprint_with_float_weights_is_the_documented_box():
 
 @pytest.mark.parametrize("mode", ["ffm", "ffm_adaptive"])
 @pytest.mark.parametrize("wrap", ["repeat", "black"])
-def test_collapsed_footprints_are_filtered_exactly_at_ffms_level(mode, wrap):
-    """By default (collapsed="exact") a footprint that snapping leaves with no
-    area is the exact box mean of the unsnapped quad at FFM's level: checked
-    against numpy polygon clipping at the level the pixel reports. Thin
-    needles at grazing angles collapse often."""
+def test_collapsed_footprints_take_the_mean_along_their_edges(mode, wrap):
+    """By default (collapsed="edges") a footprint that snapping leaves with no
+    area is the length-weighted mean along the unsnapped quad's edges at FFM's
+    level: checked against numpy at the level the pixel reports, and against
+    the exact box mean there, which it approximates for thin needles (those
+    collapse most, at grazing angles)."""
     tex = random_texture(64, 64, 3, seed=11)
     mip = ffmip.MipMap(tex, wrap)
     levels = levels_of(mip)
@@ -299,11 +300,18 @@ def test_collapsed_footprints_are_filtered_exactly_at_ffms_level(mode, wrap):
     hit = np.flatnonzero(r.path == int(P.FFM_COLLAPSED))
     assert len(hit) > 20, "the set must exercise the collapsed case"
     assert (box.path[hit] == int(P.FFM_COLLAPSED)).all()
+    err_edges, err_box = [], []
     for k in hit:
         level = int(r.level[k])
         assert r.level[k] == box.level[k]
-        want = R.box_mean(levels[level], q[k], wrap, wrap)
-        np.testing.assert_allclose(r.colors[k], want, atol=2e-5)
+        lv = levels[level]
+        qt = R.period_shift(q[k], wrap, wrap) * [lv.shape[1], lv.shape[0]]
+        np.testing.assert_allclose(r.colors[k], R.edge_mean(lv, qt, wrap, wrap), atol=2e-5)
+        exact = R.box_mean(lv, q[k], wrap, wrap)
+        err_edges.append(np.abs(r.colors[k] - exact).max())
+        err_box.append(np.abs(box.colors[k] - exact).max())
+    # far closer to the exact mean at that level than the box
+    assert np.mean(err_edges) < 0.5 * np.mean(err_box)
     # The other pixels do not depend on the option (two-window pixels do where
     # a half collapses).
     other = ~np.isin(r.path, [int(P.FFM_COLLAPSED), int(P.FFM_TWO_WINDOWS)])
@@ -320,11 +328,11 @@ def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
     table_paths = np.isin(r.path, [int(P.FFM), int(P.FFM_COLLAPSED)])
     assert table_paths.mean() > 0.9
     assert (r.texels[r.path == int(P.FFM)] == M).all()
-    # collapsed: the exact coverage reads the cells the quad touches at FFM's
-    # level, at most (a + 1)(b + 1) for its a x b window: (M/2 + 1) 3 at most
+    # collapsed: the mean along the four edges reads one texel per piece of
+    # edge; the corners lie within a cell of the a x b window, so an edge has
+    # at most a + b + 3 pieces, and a + b <= M/2 + 2
     collapsed = r.texels[r.path == int(P.FFM_COLLAPSED)]
-    a_max = M // 2
-    assert ((collapsed >= 1) & (collapsed <= (a_max + 1) * 3)).all()
+    assert ((collapsed >= 1) & (collapsed <= 4 * (M // 2 + 5))).all()
     lf = r.path == int(P.LEVEL_FALLBACK)
     assert (r.path[~table_paths & ~lf] == 255).sum() == 0
 
