@@ -3,7 +3,8 @@
 Instruction counts repeat exactly for the same binary and input, whatever else
 the machine is doing, so they show what a code change costs where timings on a
 shared machine wander. Each mode runs once and three times over the same batch
-(grazing-plane footprints on a 256 x 256 checkerboard) in a child process under
+(grazing-plane footprints on a 256 x 256 checkerboard, taken evenly across
+the plane, from the near pixels to the horizon's needles) in a child process under
 callgrind; the difference over two runs is the per-pixel cost, without start-up
 and table building.
 
@@ -28,7 +29,8 @@ import sys, numpy as np, ffmip
 from ffmip import synthetic
 mip = ffmip.MipMap(synthetic.checkerboard(256))
 quads, mask = synthetic.plane_view()
-q = np.ascontiguousarray(quads[mask][: int(sys.argv[2])])
+q = quads[mask]
+q = np.ascontiguousarray(q[:: max(1, len(q) // int(sys.argv[2]))][: int(sys.argv[2])])
 for _ in range(int(sys.argv[3])):
     ffmip.filter(mip, q, sys.argv[1], threads=1)
 """
