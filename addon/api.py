@@ -120,7 +120,9 @@ class FilterResult:
         level: float32 (...) MIP level used, fractional where two are blended.
         texels: int32 (...) texels fetched for the pixel. FFM modes count the
             whole window (M, or 2 M with two windows), as the paper's hardware
-            fetches it; ffm_exact and ewa count the texels they weight;
+            fetches it, and a collapsed footprint under collapsed="edges" the
+            texels read along its edges; ffm_exact and ewa count the texels
+            they weight;
             reference counts the row-sum entries it reads (about the
             perimeter in texels).
         path: uint8 (...) which path filtered the pixel, a :class:`ffmip.Path`
