@@ -60,29 +60,17 @@ struct Quad {
 inline Quad canonical(const Quad& q) {
     auto less = [](Vec2 a, Vec2 b) { return a.x != b.x ? a.x < b.x : a.y < b.y; };
     auto corner = [&](int start, int dir, int k) { return q.p[(start + dir * k + 8) % 4]; };
-    // The smallest corner starts, and the smaller of its neighbours comes
-    // next: that settles it unless corners coincide, where the full comparison
-    // of the eight sequences does.
-    int start = 0;
-    for (int k = 1; k < 4; ++k)
-        if (less(q.p[k], q.p[start])) start = k;
-    int unique = 0;
-    for (int k = 0; k < 4; ++k) unique += !less(q.p[start], q.p[k]) && !less(q.p[k], q.p[start]);
-    const Vec2 next = q.p[(start + 1) % 4], prev = q.p[(start + 3) % 4];
-    int best_start = start, best_dir = less(prev, next) ? -1 : 1;
-    if (unique != 1 || (!less(prev, next) && !less(next, prev))) {
-        best_start = 0, best_dir = 1;
-        for (int s = 0; s < 4; ++s)
-            for (int dir = -1; dir <= 1; dir += 2)
-                for (int k = 0; k < 4; ++k) {
-                    const Vec2 c = corner(s, dir, k), b = corner(best_start, best_dir, k);
-                    if (less(c, b)) {
-                        best_start = s, best_dir = dir;
-                        break;
-                    }
-                    if (less(b, c)) break;
+    int best_start = 0, best_dir = 1;
+    for (int start = 0; start < 4; ++start)
+        for (int dir = -1; dir <= 1; dir += 2)
+            for (int k = 0; k < 4; ++k) {
+                const Vec2 c = corner(start, dir, k), b = corner(best_start, best_dir, k);
+                if (less(c, b)) {
+                    best_start = start, best_dir = dir;
+                    break;
                 }
-    }
+                if (less(b, c)) break;
+            }
     Quad r;
     for (int k = 0; k < 4; ++k) r.p[k] = corner(best_start, best_dir, k);
     return r;
