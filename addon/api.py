@@ -120,8 +120,8 @@ class FilterResult:
         level: float32 (...) MIP level used, fractional where two are blended.
         texels: int32 (...) texels fetched for the pixel. FFM modes count the
             whole window (M, or 2 M with two windows), as the paper's hardware
-            fetches it, and a collapsed footprint under collapsed="edges" the
-            texels read along its edges; ffm_exact and ewa count the texels
+            fetches it, and a collapsed footprint under collapsed="midline"
+            the texels read along its midline; ffm_exact and ewa count the texels
             they weight;
             reference counts the row-sum entries it reads (about the
             perimeter in texels).
@@ -181,7 +181,7 @@ def filter(
     weights: str = "byte",
     isotropy_limit: float = 2.0,
     two_windows: bool = True,
-    collapsed: str = "edges",
+    collapsed: str = "midline",
     exact_window: str = "eq11",
     ewa_max_anisotropy: float = 16.0,
     fa_max_probes: int = 16,
@@ -206,10 +206,11 @@ def filter(
             windows (2 M texels) when that reaches a finer level.
         collapsed: what ffm and ffm_adaptive do where snapping leaves a
             footprint no area (its snapped corners on one line or point, so the
-            tables hold no weights; Path.FFM_COLLAPSED): "edges" takes the
-            length-weighted mean along the unsnapped quad's edges at FFM's
-            level (the limit of a flattening quad), "box" a box over the
-            texels the snapped corners span.
+            tables hold no weights; Path.FFM_COLLAPSED): "midline" takes the
+            unsnapped quad at FFM's level as a thin trapezoid, the mean along
+            its midline (the longer bimedian) weighted by its width there,
+            linear between its ends; "box" a box over the texels the snapped
+            corners span.
         exact_window: ffm_exact's level: "eq11" (eq 11's level, window grown to
             the quad's cells, up to (a+1)(b+1) texels) or "fit" (FFM's own).
         ewa_max_anisotropy: EWA's cap on major/minor axis ratio (>= 1).
@@ -235,7 +236,7 @@ def filter(
     if not isinstance(two_windows, (bool, np.bool_)):
         raise TypeError(f"two_windows must be a bool, got {type(two_windows).__name__}")
     opt.two_windows = bool(two_windows)
-    opt.collapsed = getattr(_native.Collapsed, _choice("collapsed", collapsed, ("edges", "box")))
+    opt.collapsed = getattr(_native.Collapsed, _choice("collapsed", collapsed, ("midline", "box")))
     opt.exact_window = getattr(_native.ExactWindow, _choice("exact_window", exact_window, ("eq11", "fit")))
     opt.ewa_max_anisotropy = float(_number("ewa_max_anisotropy", ewa_max_anisotropy, 1.0))
     for name, value, top in (("fa_max_probes", fa_max_probes, 1024), ("supersample", supersample, 256)):

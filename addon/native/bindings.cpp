@@ -137,7 +137,7 @@ PYBIND11_MODULE(_native, m) {
 
     py::enum_<Wrap>(m, "Wrap").value("repeat", Wrap::Repeat).value("clamp", Wrap::Clamp).value("black", Wrap::Black);
     py::enum_<Snapping>(m, "Snapping").value("midpoint", Snapping::Midpoint).value("integer", Snapping::Integer);
-    py::enum_<Collapsed>(m, "Collapsed").value("edges", Collapsed::Edges).value("box", Collapsed::Box);
+    py::enum_<Collapsed>(m, "Collapsed").value("midline", Collapsed::Midline).value("box", Collapsed::Box);
     py::enum_<ExactWindow>(m, "ExactWindow").value("eq11", ExactWindow::Eq11).value("fit", ExactWindow::Fit);
     py::enum_<Mode>(m, "Mode")
         .value("nearest", Mode::Nearest)

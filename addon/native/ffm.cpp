@@ -86,8 +86,10 @@ void place(const Snapped& s, Snapping snapping, FFMFilter::Plan& p) {
 // The two triangles of the snapped quad c[0..3] (grid coordinates), as corner
 // indices. A simple non-convex quad splits on its interior diagonal; otherwise
 // the shorter diagonal, and on equal lengths the one holding the smallest
-// position, so the split depends on the corners, not on their labels.
-void split(const FFMFilter::Plan& p, int tri[2][3]) {
+// position, so the split depends on the corners, not on their labels. Returns
+// whether either triangle has area: if not, snapping collapsed the quad onto
+// a line or a point, and the tables hold nothing for it.
+bool split(const FFMFilter::Plan& p, int tri[2][3]) {
     const int* pos = p.pos;
     auto x = [&](int k) { return p.gx[k]; };
     auto y = [&](int k) { return p.gy[k]; };
@@ -95,8 +97,9 @@ void split(const FFMFilter::Plan& p, int tri[2][3]) {
         return (x(j) - x(i)) * (y(k) - y(i)) - (x(k) - x(i)) * (y(j) - y(i));
     };
     auto same_side = [](int s, int t) { return (s > 0 && t > 0) || (s < 0 && t < 0); };
-    const bool ok02 = same_side(area2(0, 1, 2), area2(0, 2, 3));
-    const bool ok13 = same_side(area2(1, 2, 3), area2(1, 3, 0));
+    const int a012 = area2(0, 1, 2), a023 = area2(0, 2, 3), a123 = area2(1, 2, 3), a130 = area2(1, 3, 0);
+    const bool ok02 = same_side(a012, a023);
+    const bool ok13 = same_side(a123, a130);
     bool use02;
     if (ok02 != ok13) {
         use02 = ok02;
@@ -108,6 +111,7 @@ void split(const FFMFilter::Plan& p, int tri[2][3]) {
     const int d = use02 ? 0 : 1;
     tri[0][0] = d, tri[0][1] = d + 1, tri[0][2] = (d + 2) % 4;
     tri[1][0] = d, tri[1][1] = (d + 2) % 4, tri[1][2] = (d + 3) % 4;
+    return use02 ? (a012 != 0 || a023 != 0) : (a123 != 0 || a130 != 0);
 }
 
 }  // namespace
@@ -217,73 +221,131 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
 
 namespace {
 
+// The window filtered with eq 13's weights W1 + W2 (nullptr: a triangle with
+// no area has no vector); false where no weight is positive.
 template <class W>
-Sample filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M,
-                     Collapsed collapsed) {
-    // Eq 13's W1 + W2, once per texel; a triangle with no area has no vector.
+bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M, Color4& color) {
     float w[64];
     bool any = false;
     for (int t = 0; t < M; ++t) {
         w[t] = static_cast<float>((w1 ? w1[t] : 0) + (w2 ? w2[t] : 0));
         any |= w[t] > 0;
     }
+    if (!any) return false;
     const Level& lv = mip.level(p.level);
     const bool inside = p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height;
     auto texel = [&](int x, int y) {
         return inside ? lv.at(p.x0 + x, p.y0 + y) : mip.texel(p.level, p.x0 + x, p.y0 + y);
     };
-    Sample r;
-    r.level = static_cast<float>(p.level);
-    r.texels = M;
-    r.path = Path::FFM;
-    if (!any) {
-        // The snapped footprint has no area. Collapsed::Edges: the caller
-        // filters it; Collapsed::Box: a box over the texels its corners span.
-        r.path = Path::FFMCollapsed;
-        if (collapsed == Collapsed::Edges) return r;
-        WeightedMean mean(texel(0, 0));
-        for (int y = 0; y <= p.span[1]; ++y)
-            for (int x = 0; x <= p.span[0]; ++x) mean.add(texel(x, y), 1.f);
-        r.color = mean.mean();
-        return r;
-    }
     int first = 0;
     while (!(w[first] > 0)) ++first;
     WeightedMean mean(texel(first % p.a, first / p.a));
     for (int y = 0, t = 0; y < p.b; ++y)
         for (int x = 0; x < p.a; ++x, ++t)
             if (w[t] > 0) mean.add(texel(x, y), w[t]);
-    r.color = mean.mean();
+    color = mean.mean();
+    return true;
+}
+
+// The box over the texels the snapped corners span (Collapsed::Box).
+Color4 span_box(const MipMap& mip, const FFMFilter::Plan& p) {
+    WeightedMean mean(mip.texel(p.level, p.x0, p.y0));
+    for (int y = 0; y <= p.span[1]; ++y)
+        for (int x = 0; x <= p.span[0]; ++x) mean.add(mip.texel(p.level, p.x0 + x, p.y0 + y), 1.f);
+    return mean.mean();
+}
+
+// The mean of level l over a quad that snapping collapsed (q in level-l
+// texels): a quad thinner than the snapping can resolve, taken as a thin
+// trapezoid. Its midline is the longer bimedian (the segment joining the
+// mid-points of two opposite edges, the ends); the mean is the integral along
+// it, weighted by the width across it, linear from one end's to the other's, so
+// a perspective needle's wide near end counts for more, as in its box mean.
+// Every choice below is made on values that no relabelling of the corners
+// changes, so the result is bit-identical for any labelling. A quad that is one
+// point gives the texel it lies in.
+Sample midline_mean(const MipMap& mip, int l, const Quad& q) {
+    const Vec2* p = q.p;
+    // Mid-points as (a + b) / 2 and differences of them: the same bits whichever
+    // corner comes first, and only negated by a change of orientation.
+    const Vec2 m01 = (p[0] + p[1]) * 0.5, m23 = (p[2] + p[3]) * 0.5;
+    const Vec2 m12 = (p[1] + p[2]) * 0.5, m30 = (p[3] + p[0]) * 0.5;
+    const Vec2 d1 = m23 - m01, d2 = m30 - m12;
+    const double len1 = dot(d1, d1), len2 = dot(d2, d2);
+    auto before = [](Vec2 u, Vec2 v) { return u.x != v.x ? u.x < v.x : u.y < v.y; };
+    auto sorted = [&](Vec2& u, Vec2& v) { if (before(v, u)) std::swap(u, v); };
+    Vec2 from1 = m01, to1 = m23, from2 = m12, to2 = m30;
+    sorted(from1, to1), sorted(from2, to2);
+    // On equal lengths the bimedian whose sorted end points come first.
+    const bool first = len1 != len2 ? len1 > len2
+                                    : (from1 == from2 ? before(to1, to2) : before(from1, from2));
+    // The walk runs from the end point that sorts first.
+    const Vec2 from = first ? from1 : from2, to = first ? to1 : to2, d = to - from;
+    const Vec2 edge_a = first ? p[1] - p[0] : p[2] - p[1], edge_b = first ? p[3] - p[2] : p[0] - p[3];
+    const bool a_at_from = first ? from == m01 : from == m12;
+
+    Sample r;
+    r.level = static_cast<float>(l);
+    r.path = Path::FFMCollapsed;
+    const Color4 anchor = mip.texel(l, static_cast<int>(std::floor(from.x)), static_cast<int>(std::floor(from.y)));
+    r.color = anchor;
+    r.texels = 1;
+    const double length2 = dot(d, d);
+    if (!(length2 > 0)) return r;
+    // Widths across the midline (times its length: only their ratio matters) at
+    // its start and end; ends with no width, as a segment's, weigh length alone.
+    double w_from = std::fabs(cross(a_at_from ? edge_a : edge_b, d));
+    double w_to = std::fabs(cross(a_at_from ? edge_b : edge_a, d));
+    if (!(w_from + w_to > 0)) w_from = w_to = 1;
+    const Level& lv = mip.level(l);
+    const bool inside = std::min(from.x, to.x) >= 0 && std::min(from.y, to.y) >= 0 &&
+                        std::max(from.x, to.x) < lv.width && std::max(from.y, to.y) < lv.height;
+    const double inv_length2 = 1 / length2;
+    WeightedMean mean(anchor);
+    r.texels = 0;
+    walk_segment(from, to, [&](int i, int j, Vec2 s, Vec2 e) {
+        // The piece's ends as parameters along the midline, 0 at from, 1 at to.
+        const double t0 = dot(s - from, d) * inv_length2, t1 = dot(e - from, d) * inv_length2;
+        const double w = (t1 - t0) * (w_from + (w_to - w_from) * (0.5 * (t0 + t1)));
+        ++r.texels;
+        if (!(w > 0)) return;
+        mean.add(inside ? lv.at(i, j) : mip.texel(l, i, j), static_cast<float>(w));
+    });
+    if (mean.weight() > 0) r.color = mean.mean();
     return r;
 }
 
 }  // namespace
 
 Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
-    const WeightTable& t = table(p.shape);
     int tri[2][3];
-    split(p, tri);
-    auto corners = [&](int k, int c) { return p.pos[tri[k][c]]; };
+    const bool has_area = split(p, tri);
     Sample r;
-    if (opt_.byte_weights) {
-        const uint8_t* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.byte_weights);
-        const uint8_t* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.byte_weights);
-        r = filter_window(mip_, p, w1, w2, opt_.M, opt_.collapsed);
-    } else {
-        const float* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.weights);
-        const float* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.weights);
-        r = filter_window(mip_, p, w1, w2, opt_.M, opt_.collapsed);
+    r.level = static_cast<float>(p.level);
+    r.texels = opt_.M;
+    r.path = Path::FFM;
+    if (has_area) {
+        const WeightTable& t = table(p.shape);
+        auto corners = [&](int k, int c) { return p.pos[tri[k][c]]; };
+        bool filtered;
+        if (opt_.byte_weights) {
+            const uint8_t* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.byte_weights);
+            const uint8_t* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.byte_weights);
+            filtered = filter_window(mip_, p, w1, w2, opt_.M, r.color);
+        } else {
+            const float* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.weights);
+            const float* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.weights);
+            filtered = filter_window(mip_, p, w1, w2, opt_.M, r.color);
+        }
+        if (filtered) return r;
     }
-    if (r.path == Path::FFMCollapsed && opt_.collapsed == Collapsed::Edges) {
-        // Snapping took all the area: the footprint is thinner than the
-        // snapping can resolve and the tables hold nothing for it. As for a
-        // flattening quad, the mean along its edges at the same level stands
-        // in: for a needle close to its exact box mean, at the cost of a walk
-        // along its perimeter.
-        r = edge_mean(mip_, p.level, q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y));
-        r.path = Path::FFMCollapsed;
+    // Snapping took all the area (or, with byte weights, rounded it away).
+    r.path = Path::FFMCollapsed;
+    if (opt_.collapsed == Collapsed::Box) {
+        r.color = span_box(mip_, p);
+        return r;
     }
-    return r;
+    return midline_mean(mip_, p.level, q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y));
 }
 
 namespace {

@@ -49,8 +49,8 @@ enum class Path : uint8_t {
 // What FFM does with a footprint whose snapped corners enclose no area (they
 // fall on one line or point, so the tables hold no weights for it).
 enum class Collapsed : uint8_t {
-    Edges,  // length-weighted mean along the unsnapped quad's edges at the same level
-    Box,    // a box over the texels the snapped corners span
+    Midline,  // the unsnapped quad as a thin trapezoid: width-weighted mean along its midline
+    Box,      // a box over the texels the snapped corners span
 };
 
 enum class ExactWindow : uint8_t {
@@ -71,7 +71,7 @@ struct FilterOptions {
     // ffm_adaptive: split a distorted footprint into two windows (2 M texels)
     // when that reaches a finer level than one window.
     bool two_windows = true;
-    Collapsed collapsed = Collapsed::Edges;
+    Collapsed collapsed = Collapsed::Midline;
     ExactWindow exact_window = ExactWindow::Eq11;
     // EWA: longest ellipse axis at most this many times the shortest.
     double ewa_max_anisotropy = 16.0;

@@ -401,12 +401,12 @@ def split(gx, gy, pos):
 
 
 def ffm(levels, quad_uv, M=16, snapping="midpoint", weights="float", wrap_u="repeat", wrap_v="repeat",
-        tie="right_top", collapsed="edges"):
+        tie="right_top", collapsed="midline"):
     """FFM for one footprint: dict(color, level, path, texels, tris) where path is
     "FFM", "FFM_COLLAPSED" or "LEVEL_FALLBACK" and tris the two triangles'
-    snap-position triples. A collapsed footprint (no snapped area) is the mean
-    along the unsnapped quad's edges at the level ("edges"; texels None) or
-    the box over the snapped corners' span ("box")."""
+    snap-position triples. A collapsed footprint (no snapped area) is the
+    width-weighted mean along the unsnapped quad's midline at the level
+    ("midline"; texels None) or the box over the snapped corners' span ("box")."""
     q = period_shift(quad_uv, wrap_u, wrap_v)
     h0, w0 = levels[0].shape[:2]
     q0 = q * [w0, h0]
@@ -431,8 +431,8 @@ def ffm(levels, quad_uv, M=16, snapping="midpoint", weights="float", wrap_u="rep
         wsum += byte_weight(w) if weights == "byte" else w
     fetch = lambda t: texel(levels[l], x0 + t % a, y0 + t // a, wrap_u, wrap_v)  # noqa: E731
     if not (wsum > 0).any():
-        if collapsed == "edges":
-            return dict(color=edge_mean(levels[l], qt, wrap_u, wrap_v), level=l, path="FFM_COLLAPSED", texels=None,
+        if collapsed == "midline":
+            return dict(color=midline_mean(levels[l], qt, wrap_u, wrap_v), level=l, path="FFM_COLLAPSED", texels=None,
                         tris=tris)
         vals = [fetch(x + y * a) for y in range(span[1] + 1) for x in range(span[0] + 1)]
         return dict(color=np.mean(vals, axis=0), level=l, path="FFM_COLLAPSED", texels=M, tris=tris)
@@ -587,6 +587,49 @@ def ewa(levels, q, max_anisotropy=16.0, wrap_u="repeat", wrap_v="repeat"):
 # ---- Zero-area footprints (reference.cpp's edge_mean) -----------------------------------
 
 
+def _cell_pieces(a, b):
+    """Parameters 0 = t0 < ... < tn = 1 where the segment a -> b crosses the
+    texel grid lines."""
+    d = b - a
+    ts = {0.0, 1.0}
+    for axis in (0, 1):
+        if d[axis] != 0:
+            lo, hi = sorted((a[axis], b[axis]))
+            for g in range(math.ceil(lo), floor(hi) + 1):
+                t = (g - a[axis]) / d[axis]
+                if 0 < t < 1:
+                    ts.add(t)
+    return sorted(ts)
+
+
+def midline_mean(level, q_texels, wrap_u="repeat", wrap_v="repeat"):
+    """FFM's collapsed footprints (ffm.cpp's midline_mean): the quad (level
+    texel coordinates) as a thin trapezoid between the opposite edges whose
+    mid-points lie farthest apart; the integral of the texels along the segment
+    joining those mid-points, weighted by the quad's width across it, linear
+    from one end to the other. A quad that is a point gives its texel."""
+    p = np.asarray(q_texels, np.float64)
+    mids = [(p[k] + p[(k + 1) % 4]) / 2 for k in range(4)]
+    k = 0 if np.sum((mids[2] - mids[0]) ** 2) >= np.sum((mids[3] - mids[1]) ** 2) else 1
+    a, b = mids[k], mids[k + 2]
+    d = b - a
+    if not d.any():
+        return texel(level, floor(a[0]), floor(a[1]), wrap_u, wrap_v)
+    width = lambda e: abs(e[0] * d[1] - e[1] * d[0])  # noqa: E731  (times |d|)
+    wa, wb = width(p[k + 1] - p[k]), width(p[(k + 3) % 4] - p[k + 2])
+    if wa + wb == 0:
+        wa = wb = 1.0
+    acc, total = 0.0, 0.0
+    ts = _cell_pieces(a, b)
+    for t0, t1 in zip(ts, ts[1:]):
+        # the integral of the linear width over the piece
+        w = (t1 - t0) * (wa + (wb - wa) * 0.5 * (t0 + t1))
+        m = a + d * (0.5 * (t0 + t1))
+        acc = acc + w * texel(level, floor(m[0]), floor(m[1]), wrap_u, wrap_v)
+        total += w
+    return acc / total
+
+
 def edge_mean(level, q_texels, wrap_u="repeat", wrap_v="repeat"):
     """Length-weighted mean of the texels along the quad's four edges (level
     texel coordinates); a quad that is a point gives the texel it lies in."""
@@ -595,15 +638,7 @@ def edge_mean(level, q_texels, wrap_u="repeat", wrap_v="repeat"):
     for k in range(4):
         a, b = p[k], p[(k + 1) % 4]
         d = b - a
-        ts = {0.0, 1.0}
-        for axis in (0, 1):
-            if d[axis] != 0:
-                lo, hi = sorted((a[axis], b[axis]))
-                for g in range(math.ceil(lo), floor(hi) + 1):
-                    t = (g - a[axis]) / d[axis]
-                    if 0 < t < 1:
-                        ts.add(t)
-        ts = sorted(ts)
+        ts = _cell_pieces(a, b)
         for t0, t1 in zip(ts, ts[1:]):
             seg = math.hypot(*(d * (t1 - t0)))
             if seg <= 0:

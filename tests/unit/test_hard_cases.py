@@ -278,9 +278,9 @@ def test_collapsed_footprint_with_float_weights_is_the_documented_box():
 
 @pytest.mark.parametrize("mode", ["ffm", "ffm_adaptive"])
 @pytest.mark.parametrize("wrap", ["repeat", "black"])
-def test_collapsed_footprints_take_the_mean_along_their_edges(mode, wrap):
-    """By default (collapsed="edges") a footprint that snapping leaves with no
-    area is the length-weighted mean along the unsnapped quad's edges at FFM's
+def test_collapsed_footprints_take_the_mean_along_their_midline(mode, wrap):
+    """By default (collapsed="midline") a footprint that snapping leaves with no
+    area is the width-weighted mean along the unsnapped quad's midline at FFM's
     level: checked against numpy at the level the pixel reports, and against
     the exact box mean there, which it approximates for thin needles (those
     collapse most, at grazing angles)."""
@@ -300,22 +300,51 @@ def test_collapsed_footprints_take_the_mean_along_their_edges(mode, wrap):
     hit = np.flatnonzero(r.path == int(P.FFM_COLLAPSED))
     assert len(hit) > 20, "the set must exercise the collapsed case"
     assert (box.path[hit] == int(P.FFM_COLLAPSED)).all()
-    err_edges, err_box = [], []
+    err_midline, err_box = [], []
     for k in hit:
         level = int(r.level[k])
         assert r.level[k] == box.level[k]
         lv = levels[level]
         qt = R.period_shift(q[k], wrap, wrap) * [lv.shape[1], lv.shape[0]]
-        np.testing.assert_allclose(r.colors[k], R.edge_mean(lv, qt, wrap, wrap), atol=2e-5)
+        np.testing.assert_allclose(r.colors[k], R.midline_mean(lv, qt, wrap, wrap), atol=2e-5)
         exact = R.box_mean(lv, q[k], wrap, wrap)
-        err_edges.append(np.abs(r.colors[k] - exact).max())
+        err_midline.append(np.abs(r.colors[k] - exact).max())
         err_box.append(np.abs(box.colors[k] - exact).max())
     # far closer to the exact mean at that level than the box
-    assert np.mean(err_edges) < 0.5 * np.mean(err_box)
+    assert np.mean(err_midline) < 0.5 * np.mean(err_box)
     # The other pixels do not depend on the option (two-window pixels do where
     # a half collapses).
     other = ~np.isin(r.path, [int(P.FFM_COLLAPSED), int(P.FFM_TWO_WINDOWS)])
     np.testing.assert_array_equal(r.colors[other], box.colors[other])
+
+
+@pytest.mark.parametrize("start", range(4))
+@pytest.mark.parametrize("reverse", [False, True])
+def test_collapsed_needle_weighs_its_wide_end_as_its_area_does(start, reverse):
+    """A horizontal trapezoid needle inside one texel row (so snapping
+    collapses it) over texels 0 on the left half, 1 on the right: the width
+    weighting gives its exact box mean, 0.1 texels wide at u = 0.25 growing
+    linearly to 0.3 at 7.75 (a mean along its edges would give the length
+    share, 3.75 / 7.5). The same for every labelling of its corners."""
+    tex = np.zeros((16, 16, 1), np.float32)
+    tex[:, 4:8] = 1
+    mip = ffmip.MipMap(tex, "clamp")
+    y = 5.5
+    quad = [[0.25, y - 0.05], [7.75, y - 0.15], [7.75, y + 0.15], [0.25, y + 0.05]]
+    quad = quad[start:] + quad[:start]
+    if reverse:
+        quad = quad[::-1]
+    r = ffmip.filter(mip, _uv(quad, 16, 16)[None], mode="ffm", M=16)
+    assert ffmip.Path(int(r.path[0])) == P.FFM_COLLAPSED and r.level[0] == 0
+
+    def area(x0, x1):  # of the trapezoid between x0 and x1
+        width = lambda x: 0.1 + 0.2 * (x - 0.25) / 7.5  # noqa: E731
+        return (x1 - x0) * (width(x0) + width(x1)) / 2
+
+    want = area(4, 7.75) / area(0.25, 7.75)
+    assert r.colors[0, 0] == pytest.approx(want, abs=1e-6)
+    exact = ffmip.filter(mip, _uv(quad, 16, 16)[None], mode="reference").colors[0, 0]
+    assert exact == pytest.approx(want, abs=1e-6)
 
 
 @pytest.mark.parametrize("M", [8, 64])
@@ -328,11 +357,11 @@ def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
     table_paths = np.isin(r.path, [int(P.FFM), int(P.FFM_COLLAPSED)])
     assert table_paths.mean() > 0.9
     assert (r.texels[r.path == int(P.FFM)] == M).all()
-    # collapsed: the mean along the four edges reads one texel per piece of
-    # edge; the corners lie within a cell of the a x b window, so an edge has
-    # at most a + b + 3 pieces, and a + b <= M/2 + 2
+    # collapsed: the mean along the midline reads one texel per piece of it;
+    # the corners, so the midline too, lie within the a x b window's texels,
+    # so it has at most a + b - 1 pieces, and a + b <= M/2 + 2
     collapsed = r.texels[r.path == int(P.FFM_COLLAPSED)]
-    assert ((collapsed >= 1) & (collapsed <= 4 * (M // 2 + 5))).all()
+    assert ((collapsed >= 1) & (collapsed <= M // 2 + 1)).all()
     lf = r.path == int(P.LEVEL_FALLBACK)
     assert (r.path[~table_paths & ~lf] == 255).sum() == 0
 
