@@ -32,7 +32,10 @@ class WeightedMean {
   public:
     explicit WeightedMean(const Color4& anchor) : anchor_(anchor) {}
     void add(const Color4& t, float w) {
-        for (int c = 0; c < 4; ++c) sum_[c] += w * (t.v[c] - anchor_.v[c]);
+        // The difference first, into a local: the sums' stores then cannot
+        // alias the texel's loads, and the four channels go as one vector.
+        const Color4 d = t - anchor_;
+        for (int c = 0; c < 4; ++c) sum_[c] += w * d.v[c];
         weight_ += w;
     }
     float weight() const { return weight_; }

@@ -221,29 +221,32 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
 
 namespace {
 
-// The window filtered with eq 13's weights W1 + W2 (nullptr: a triangle with
-// no area has no vector); false where no weight is positive.
+// The window filtered with eq 13's weights W1 + W2 (M each; a triangle with
+// no area has the zero vector); false where no weight is positive.
 template <class W>
 bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M, Color4& color) {
     float w[64];
-    bool any = false;
-    for (int t = 0; t < M; ++t) {
-        w[t] = static_cast<float>((w1 ? w1[t] : 0) + (w2 ? w2[t] : 0));
-        any |= w[t] > 0;
-    }
-    if (!any) return false;
-    const Level& lv = mip.level(p.level);
-    const bool inside = p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height;
-    auto texel = [&](int x, int y) {
-        return inside ? lv.at(p.x0 + x, p.y0 + y) : mip.texel(p.level, p.x0 + x, p.y0 + y);
-    };
+    for (int t = 0; t < M; ++t) w[t] = static_cast<float>(w1[t] + w2[t]);
     int first = 0;
-    while (!(w[first] > 0)) ++first;
-    WeightedMean mean(texel(first % p.a, first / p.a));
-    for (int y = 0, t = 0; y < p.b; ++y)
-        for (int x = 0; x < p.a; ++x, ++t)
-            if (w[t] > 0) mean.add(texel(x, y), w[t]);
-    color = mean.mean();
+    while (first < M && !(w[first] > 0)) ++first;
+    if (first == M) return false;
+    // The window's texels are read in place inside the level, else with the
+    // wrap rules; one loop, compiled for each.
+    auto weigh = [&](auto&& texel) {
+        WeightedMean mean(texel(first % p.a, first / p.a));
+        for (int y = 0, t = 0; y < p.b; ++y)
+            for (int x = 0; x < p.a; ++x, ++t)
+                if (w[t] > 0) mean.add(texel(x, y), w[t]);
+        return mean.mean();
+    };
+    const Level& lv = mip.level(p.level);
+    if (p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height) {
+        const Color4* base = &lv.at(p.x0, p.y0);
+        const int stride = lv.width;
+        color = weigh([&](int x, int y) -> const Color4& { return base[y * stride + x]; });
+    } else {
+        color = weigh([&](int x, int y) { return mip.texel(p.level, p.x0 + x, p.y0 + y); });
+    }
     return true;
 }
 

@@ -66,14 +66,15 @@ struct WeightTable {
     std::vector<float> weights;        // [triangle][texel], texel = x + y a, fraction covered 0..1
     std::vector<uint8_t> byte_weights; // the same, round(255 w), as the paper stores them
 
-    // Weight vector (M entries) of the triangle on positions p, q, r; nullptr when
-    // two positions coincide (the triangle has no area).
+    // Weight vector (M entries) of the triangle on positions p, q, r; the zero
+    // vector when two positions coincide (the triangle has no area).
     template <class T>
     const T* lookup(int p, int q, int r, const std::vector<T>& w) const {
+        static const T zero[64] = {};
         if (p > q) std::swap(p, q);
         if (q > r) std::swap(q, r);
         if (p > q) std::swap(p, q);
-        if (p == q || q == r) return nullptr;
+        if (p == q || q == r) return zero;
         return &w[static_cast<size_t>(triple_index(p, q, r)) * spec.M];
     }
 };
