@@ -63,7 +63,7 @@ Color4 ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2 d1, int32_t& t
 
 Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy) {
     const Vec2 s0 = texel_scale(mip, 0);
-    Vec2 major = fp.r1, minor = fp.r2;
+    Vec2 major = fp.r1(), minor = fp.r2();
     auto len0 = [&](Vec2 d) { return length({d.x * s0.x, d.y * s0.y}); };
     if (len0(major) < len0(minor)) std::swap(major, minor);
     double major_len = len0(major), minor_len = len0(minor);
@@ -79,10 +79,11 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
         minor = Vec2{-major.y, major.x} * (1.0 / max_anisotropy);
         minor_len = len0(minor);
     }
+    const Vec2 center = fp.center();
     Sample r;
     r.path = Path::EWA;
     if (!(minor_len > 0)) {  // a point
-        r.color = bilinear_at(mip, 0, fp.center, r.texels);
+        r.color = bilinear_at(mip, 0, center, r.texels);
         r.path = Path::Bilinear;
         return r;
     }
@@ -90,9 +91,9 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
     const int l = static_cast<int>(std::floor(lambda));
     const float f = static_cast<float>(lambda - l);
     r.level = static_cast<float>(lambda);
-    const Color4 fine = ewa_level(mip, l, fp.center, major, minor, r.texels);
+    const Color4 fine = ewa_level(mip, l, center, major, minor, r.texels);
     r.color = (f == 0.f || l + 1 >= mip.levels()) ? fine
-                                                  : lerp(fine, ewa_level(mip, l + 1, fp.center, major, minor, r.texels), f);
+                                                  : lerp(fine, ewa_level(mip, l + 1, center, major, minor, r.texels), f);
     return r;
 }
 

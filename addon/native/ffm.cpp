@@ -377,7 +377,8 @@ Sample FFMFilter::fixed(const Footprint& fp) {
 
 Sample FFMFilter::adaptive(const Footprint& fp) {
     const Vec2 s = texel_scale(mip_, 0);
-    const Vec2 a{fp.r1.x * s.x, fp.r1.y * s.y}, b{fp.r2.x * s.x, fp.r2.y * s.y};
+    const Vec2 r1 = fp.r1(), r2 = fp.r2();
+    const Vec2 a{r1.x * s.x, r1.y * s.y}, b{r2.x * s.x, r2.y * s.y};
     const double la = length(a), lb = length(b), q = std::max(la, lb);
     // Smaller than a level-0 texel: bilinear at level 0.
     if (!(q > 1)) return sample_bilinear(mip_, fp);

@@ -1,5 +1,5 @@
 // One pixel's footprint, prepared once for every filter: corners shifted by
-// whole periods on repeat axes, its centre and its derivative vectors.
+// whole periods on repeat axes; its centre and derivative vectors on demand.
 #pragma once
 
 #include <algorithm>
@@ -11,12 +11,26 @@
 namespace ffmip {
 
 struct Footprint {
-    Quad uv;     // UV corners, shifted by whole periods on repeat axes
-    Vec2 center; // UV
+    Quad uv;  // UV corners, shifted by whole periods on repeat axes
+
     // Derivative vectors in UV per pixel (paper eq 6): the mean of each pair of
     // opposite edges. Swapped or negated by a change of starting corner or
     // orientation, which leaves every length and area below unchanged.
-    Vec2 r1, r2;
+    // Computed on call, as is the centre: FFM's table path needs neither.
+    Vec2 r1() const { return ((uv.p[1] - uv.p[0]) + (uv.p[2] - uv.p[3])) * 0.5; }
+    Vec2 r2() const { return ((uv.p[3] - uv.p[0]) + (uv.p[2] - uv.p[1])) * 0.5; }
+
+    // The pixel centre in UV: where the diagonals cross (exact under a
+    // projective map); the corner mean stands in where they do not cross.
+    // Crossing test on numerators, so only a crossing costs a division.
+    Vec2 center() const {
+        const Vec2* p = uv.p;
+        const Vec2 d1 = p[2] - p[0], d2 = p[3] - p[1], e = p[1] - p[0];
+        const double den = cross(d1, d2), tn = cross(e, d2), sn = cross(e, d1);
+        const bool crosses = den > 0 ? (tn > 0 && tn < den && sn > 0 && sn < den)
+                                     : (den < 0 && tn < 0 && tn > den && sn < 0 && sn > den);
+        return crosses ? p[0] + d1 * (tn / den) : corner_mean(uv);
+    }
 };
 
 // Fills fp from 8 doubles (4 corners, u then v); false where a corner is not
@@ -40,18 +54,6 @@ inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& 
     const double su = mip.wrap_u() == Wrap::Repeat ? std::floor(lo_u) : 0.0;
     const double sv = mip.wrap_v() == Wrap::Repeat ? std::floor(lo_v) : 0.0;
     for (Vec2& c : fp.uv.p) c = {c.x - su, c.y - sv};
-
-    fp.r1 = ((p[1] - p[0]) + (p[2] - p[3])) * 0.5;
-    fp.r2 = ((p[3] - p[0]) + (p[2] - p[1])) * 0.5;
-
-    // The pixel centre maps to where the diagonals cross (exact under a
-    // projective map); the corner mean stands in where they do not cross.
-    // Crossing test on numerators, so only a crossing costs a division.
-    const Vec2 d1 = p[2] - p[0], d2 = p[3] - p[1], e = p[1] - p[0];
-    const double den = cross(d1, d2), tn = cross(e, d2), sn = cross(e, d1);
-    const bool crosses = den > 0 ? (tn > 0 && tn < den && sn > 0 && sn < den)
-                                 : (den < 0 && tn < 0 && tn > den && sn < 0 && sn > den);
-    fp.center = crosses ? p[0] + d1 * (tn / den) : corner_mean(fp.uv);
     return true;
 }
 

@@ -32,9 +32,10 @@ Vec2 probe_axis(Vec2 a, Vec2 b, Vec2 a_uv, Vec2 b_uv, double& axis_len) {
 
 Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max_probes) {
     const Vec2 s = texel_scale(mip, 0);
-    const Vec2 a{fp.r1.x * s.x, fp.r1.y * s.y}, b{fp.r2.x * s.x, fp.r2.y * s.y};  // level-0 texels
+    const Vec2 r1 = fp.r1(), r2 = fp.r2();
+    const Vec2 a{r1.x * s.x, r1.y * s.y}, b{r2.x * s.x, r2.y * s.y};  // level-0 texels
     double long_len;
-    const Vec2 axis_uv = probe_axis(a, b, fp.r1, fp.r2, long_len);
+    const Vec2 axis_uv = probe_axis(a, b, r1, r2, long_len);
     // Width across the long side: the parallelogram's area over its length.
     const double width = long_len > 0 ? std::fabs(cross(a, b)) / long_len : 0.0;
 
@@ -52,8 +53,9 @@ Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max
     Sample r;
     r.path = Path::FootprintAssembly;
     r.level = static_cast<float>(lambda);
+    const Vec2 center = fp.center();
     auto probe_at = [&](int k) {
-        return trilinear_at(mip, lambda, fp.center + axis_uv * ((k + 0.5) / probes - 0.5), r.texels);
+        return trilinear_at(mip, lambda, center + axis_uv * ((k + 0.5) / probes - 0.5), r.texels);
     };
     const Color4 first = probe_at(0);
     WeightedMean mean(first);

@@ -86,8 +86,8 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
     // The integral is of t - anchor, so a constant texture gives exactly zero
     // (running sums of one float value are exact in double) and the mean comes
     // back exactly as that value.
-    const Color4 anchor = mip.texel(0, static_cast<int>(std::floor(fp.center.x * s.x)),
-                                    static_cast<int>(std::floor(fp.center.y * s.y)));
+    const Vec2 c = fp.center();
+    const Color4 anchor = mip.texel(0, static_cast<int>(std::floor(c.x * s.x)), static_cast<int>(std::floor(c.y * s.y)));
     double integral[4] = {0, 0, 0, 0};
     Sample r;
     r.path = Path::Reference;

@@ -48,7 +48,8 @@ inline Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
 // texels, clamped to the pyramid; 0 for magnified and zero-size footprints.
 inline double trilinear_lambda(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
-    const Vec2 a{fp.r1.x * s.x, fp.r1.y * s.y}, b{fp.r2.x * s.x, fp.r2.y * s.y};
+    const Vec2 r1 = fp.r1(), r2 = fp.r2();
+    const Vec2 a{r1.x * s.x, r1.y * s.y}, b{r2.x * s.x, r2.y * s.y};
     const double q2 = std::max(dot(a, a), dot(b, b));  // q^2: log2 q = log2(q^2) / 2, no square root
     if (!(q2 > 1)) return 0.0;
     return std::min(0.5 * log2_fast(q2), static_cast<double>(mip.levels() - 1));
@@ -67,8 +68,8 @@ inline Sample sample_nearest(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
     // floor puts a centre on a texel boundary in the texel to its right and top.
     Sample r;
-    r.color = mip.texel(0, static_cast<int>(std::floor(fp.center.x * s.x)),
-                        static_cast<int>(std::floor(fp.center.y * s.y)));
+    const Vec2 c = fp.center();
+    r.color = mip.texel(0, static_cast<int>(std::floor(c.x * s.x)), static_cast<int>(std::floor(c.y * s.y)));
     r.texels = 1;
     r.path = Path::Nearest;
     return r;
@@ -76,7 +77,7 @@ inline Sample sample_nearest(const MipMap& mip, const Footprint& fp) {
 
 inline Sample sample_bilinear(const MipMap& mip, const Footprint& fp) {
     Sample r;
-    r.color = bilinear_at(mip, 0, fp.center, r.texels);
+    r.color = bilinear_at(mip, 0, fp.center(), r.texels);
     r.path = Path::Bilinear;
     return r;
 }
@@ -84,7 +85,7 @@ inline Sample sample_bilinear(const MipMap& mip, const Footprint& fp) {
 inline Sample sample_trilinear(const MipMap& mip, const Footprint& fp) {
     Sample r;
     const double lambda = trilinear_lambda(mip, fp);
-    r.color = trilinear_at(mip, lambda, fp.center, r.texels);
+    r.color = trilinear_at(mip, lambda, fp.center(), r.texels);
     r.level = static_cast<float>(lambda);
     r.path = Path::Trilinear;
     return r;
