@@ -301,12 +301,13 @@ def corner_mean(q) -> np.ndarray:
 
 
 def period_shift(q, wrap_u: str, wrap_v: str) -> np.ndarray:
+    """The quad shifted by whole periods on repeat axes as footprint.h does it:
+    by the floor of its lowest corner, so corners on grid lines round alike."""
     p = np.asarray(q, np.float64).copy()
-    mean = corner_mean(p)
     if wrap_u == "repeat":
-        p[:, 0] -= floor(mean[0])
+        p[:, 0] -= floor(p[:, 0].min())
     if wrap_v == "repeat":
-        p[:, 1] -= floor(mean[1])
+        p[:, 1] -= floor(p[:, 1].min())
     return p
 
 
@@ -610,7 +611,10 @@ def midline_mean(level, q_texels, wrap_u="repeat", wrap_v="repeat"):
     from one end to the other. A quad that is a point gives its texel."""
     p = np.asarray(q_texels, np.float64)
     mids = [(p[k] + p[(k + 1) % 4]) / 2 for k in range(4)]
-    k = 0 if np.sum((mids[2] - mids[0]) ** 2) >= np.sum((mids[3] - mids[1]) ** 2) else 1
+    len2 = [np.sum((mids[k + 2] - mids[k]) ** 2) for k in (0, 1)]
+    # equal lengths: the bimedian whose end points, sorted (x, then y), come first
+    ends = [sorted([tuple(mids[k]), tuple(mids[k + 2])]) for k in (0, 1)]
+    k = (0 if len2[0] > len2[1] else 1) if len2[0] != len2[1] else (0 if ends[0] < ends[1] else 1)
     a, b = mids[k], mids[k + 2]
     d = b - a
     if not d.any():

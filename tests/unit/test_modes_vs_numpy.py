@@ -464,6 +464,17 @@ def _lattice_mip(h, w, wrap):
 @settings(max_examples=150)
 @hypothesis.example(corners=[(0, 10), (20, 20), (5, 46), (20, 20)], denom=1, M=32, snapping="midpoint",
                     tex=(24, 40), wrap="repeat")  # a 'V' with rounding-level area: the reference must skip it
+# Needles longer than the texture under repeat, with corners on grid lines: numpy
+# must shift by whole periods exactly as footprint.h does, or the corners round
+# to the other side of a line (found by hypothesis).
+@hypothesis.example(corners=[(-1, 0), (49, 0), (56, 0), (56, 0)], denom=1, M=16, snapping="midpoint",
+                    tex=(24, 40), wrap="repeat")
+@hypothesis.example(corners=[(0, 0), (49, 0), (55, -1), (56, 0)], denom=1, M=16, snapping="midpoint",
+                    tex=(24, 40), wrap="repeat")
+@hypothesis.example(corners=[(0, 0), (47, 0), (56, 0), (57, -1)], denom=1, M=16, snapping="midpoint",
+                    tex=(24, 40), wrap="repeat")
+@hypothesis.example(corners=[(5, 0), (0, 0), (0, 0), (0, 1)], denom=1, M=8, snapping="midpoint",
+                    tex=(16, 16), wrap="repeat")  # collapsed, bimedians of equal length: the tie rule
 @given(corners=st.lists(st.tuples(st.integers(-20, 60), st.integers(-20, 60)), min_size=4, max_size=4),
        denom=st.sampled_from([1, 2, 4]), M=st.sampled_from([8, 16, 32, 64]),
        snapping=st.sampled_from(["midpoint", "integer"]), tex=st.sampled_from([(16, 16), (24, 40), (3, 5)]),
