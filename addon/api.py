@@ -120,8 +120,9 @@ class FilterResult:
         level: float32 (...) MIP level used, fractional where two are blended.
         texels: int32 (...) texels fetched for the pixel. FFM modes count the
             whole window (M, or 2 M with two windows), as the paper's hardware
-            fetches it, and a collapsed footprint under collapsed="midline"
-            the texels read along its midline; ffm_exact and ewa count the texels
+            fetches it, and a footprint filtered along its midline
+            (FFM_COLLAPSED under collapsed="midline", FFM_MIDLINE) the texels
+            read along it; ffm_exact and ewa count the texels
             they weight;
             reference counts the row-sum entries it reads (about the
             perimeter in texels).
@@ -182,6 +183,7 @@ def filter(
     isotropy_limit: float = 2.0,
     two_windows: bool = True,
     collapsed: str = "midline",
+    midline_width: float = 0.0,
     exact_window: str = "eq11",
     ewa_max_anisotropy: float = 16.0,
     fa_max_probes: int = 16,
@@ -211,6 +213,13 @@ def filter(
             its midline (the longer bimedian) weighted by its width there,
             linear between its ends; "box" a box over the texels the snapped
             corners span.
+        midline_width: ffm and ffm_adaptive filter a footprint narrower than
+            this many texels at FFM's level (the mean of its ends' widths
+            across its midline) along its midline as well, tables or not
+            (Path.FFM_MIDLINE); 0 (default) leaves that to collapsed
+            footprints, and FFM as the paper describes it otherwise. 1 gives
+            far less error than the tables on anisotropic footprints for about
+            the same cost (benchmarks/filter_modes.py).
         exact_window: ffm_exact's level: "eq11" (eq 11's level, window grown to
             the quad's cells, up to (a+1)(b+1) texels) or "fit" (FFM's own).
         ewa_max_anisotropy: EWA's cap on major/minor axis ratio (>= 1).
@@ -237,6 +246,7 @@ def filter(
         raise TypeError(f"two_windows must be a bool, got {type(two_windows).__name__}")
     opt.two_windows = bool(two_windows)
     opt.collapsed = getattr(_native.Collapsed, _choice("collapsed", collapsed, ("midline", "box")))
+    opt.midline_width = float(_number("midline_width", midline_width, 0.0))
     opt.exact_window = getattr(_native.ExactWindow, _choice("exact_window", exact_window, ("eq11", "fit")))
     opt.ewa_max_anisotropy = float(_number("ewa_max_anisotropy", ewa_max_anisotropy, 1.0))
     for name, value, top in (("fa_max_probes", fa_max_probes, 1024), ("supersample", supersample, 256)):

@@ -39,6 +39,7 @@ CONFIGS = [
     ("ffm M=16 float", "ffm", {"M": 16, "weights": "float"}),
     ("ffm M=16 I", "ffm", {"M": 16, "snapping": "integer"}),
     ("ffm M=16 box", "ffm", {"M": 16, "collapsed": "box"}),
+    ("ffm M=16 midline<1", "ffm", {"M": 16, "midline_width": 1.0}),
     ("ffm M=32", "ffm", {"M": 32}),
     ("ffm M=64", "ffm", {"M": 64}),
     ("ffm_adaptive M=16", "ffm_adaptive", {"M": 16}),
@@ -136,14 +137,15 @@ def summary(results):
         return next(r[key] for r in results[tex][fset]["rows"] if r["config"] == cfg)
 
     print("\n### Summary (RMSE on minified pixels and time, as ratios to trilinear in the same run)\n")
-    print("| texture | set | M=8 | M=16 | M=16 box | M=32 | FA | ffm_exact M=16 | ffm M=16 time "
-          "| ffm_exact time | trilinear Mpx/s (1 thread) | trilinear 2-thread speed-up |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| texture | set | M=8 | M=16 | M=16 box | M=16 midline<1 | M=32 | FA | ffm_exact M=16 | ffm M=16 time "
+          "| midline<1 time | ffm_exact time | trilinear Mpx/s (1 thread) | trilinear 2-thread speed-up |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for tex in results:
         for fset in results[tex]:
             rmse_ratios = [get(tex, fset, c, "rmse_ratio") for c in
-                           ("ffm M=8", "ffm M=16", "ffm M=16 box", "ffm M=32", "footprint_assembly", "ffm_exact M=16")]
-            times = [get(tex, fset, c, "time_ratio") for c in ("ffm M=16", "ffm_exact M=16")]
+                           ("ffm M=8", "ffm M=16", "ffm M=16 box", "ffm M=16 midline<1", "ffm M=32",
+                            "footprint_assembly", "ffm_exact M=16")]
+            times = [get(tex, fset, c, "time_ratio") for c in ("ffm M=16", "ffm M=16 midline<1", "ffm_exact M=16")]
             mpx = 1e3 / get(tex, fset, "trilinear", "ns_1")
             sp = get(tex, fset, "trilinear", "thread_speedup")
             cells = [f"{v:.2f}" for v in rmse_ratios + times] + [f"{mpx:.1f}", f"{sp:.2f}"]

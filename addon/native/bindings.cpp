@@ -164,6 +164,7 @@ PYBIND11_MODULE(_native, m) {
         .value("SUPERSAMPLE", Path::Supersample)
         .value("DEGENERATE", Path::Degenerate)
         .value("LEVEL_FALLBACK", Path::LevelFallback)
+        .value("FFM_MIDLINE", Path::FFMMidline)
         .value("INVALID", Path::Invalid);
 
     py::class_<FilterOptions>(m, "FilterOptions")
@@ -175,6 +176,7 @@ PYBIND11_MODULE(_native, m) {
         .def_readwrite("isotropy_limit", &FilterOptions::isotropy_limit)
         .def_readwrite("two_windows", &FilterOptions::two_windows)
         .def_readwrite("collapsed", &FilterOptions::collapsed)
+        .def_readwrite("midline_width", &FilterOptions::midline_width)
         .def_readwrite("exact_window", &FilterOptions::exact_window)
         .def_readwrite("ewa_max_anisotropy", &FilterOptions::ewa_max_anisotropy)
         .def_readwrite("fa_max_probes", &FilterOptions::fa_max_probes)

@@ -258,52 +258,65 @@ Color4 span_box(const MipMap& mip, const FFMFilter::Plan& p) {
     return mean.mean();
 }
 
-// The mean of level l over a quad that snapping collapsed (q in level-l
-// texels): a quad thinner than the snapping can resolve, taken as a thin
-// trapezoid. Its midline is the longer bimedian (the segment joining the
-// mid-points of two opposite edges, the ends); the mean is the integral along
-// it, weighted by the width across it, linear from one end's to the other's, so
-// a perspective needle's wide near end counts for more, as in its box mean.
-// Every choice below is made on values that no relabelling of the corners
-// changes, so the result is bit-identical for any labelling. A quad that is one
-// point gives the texel it lies in.
-Sample midline_mean(const MipMap& mip, int l, const Quad& q) {
-    const Vec2* p = q.p;
-    // Mid-points as (a + b) / 2 and differences of them: the same bits whichever
-    // corner comes first, and only negated by a change of orientation.
-    const Vec2 m01 = (p[0] + p[1]) * 0.5, m23 = (p[2] + p[3]) * 0.5;
-    const Vec2 m12 = (p[1] + p[2]) * 0.5, m30 = (p[3] + p[0]) * 0.5;
-    const Vec2 d1 = m23 - m01, d2 = m30 - m12;
-    const double len1 = dot(d1, d1), len2 = dot(d2, d2);
-    auto before = [](Vec2 u, Vec2 v) { return u.x != v.x ? u.x < v.x : u.y < v.y; };
-    auto sorted = [&](Vec2& u, Vec2& v) { if (before(v, u)) std::swap(u, v); };
-    Vec2 from1 = m01, to1 = m23, from2 = m12, to2 = m30;
-    sorted(from1, to1), sorted(from2, to2);
-    // On equal lengths the bimedian whose sorted end points come first.
-    const bool first = len1 != len2 ? len1 > len2
-                                    : (from1 == from2 ? before(to1, to2) : before(from1, from2));
-    // The walk runs from the end point that sorts first.
-    const Vec2 from = first ? from1 : from2, to = first ? to1 : to2, d = to - from;
-    const Vec2 edge_a = first ? p[1] - p[0] : p[2] - p[1], edge_b = first ? p[3] - p[2] : p[0] - p[3];
-    const bool a_at_from = first ? from == m01 : from == m12;
+// A quad taken as a thin trapezoid (q in level-l texels), for the footprints
+// that snapping cannot resolve. Its midline is the longer bimedian (the segment
+// joining the mid-points of two opposite edges, its ends), and its width across
+// the midline is linear from one end's to the other's. Every choice is made on
+// values that no relabelling of the corners changes, so what is computed from
+// it is bit-identical for any labelling.
+struct Midline {
+    Vec2 from, to;         // end mid-points, from the one that sorts first (x, then y)
+    double w_from, w_to;   // widths across the midline at its ends, times its length
+    double length2;        // squared length
 
+    explicit Midline(const Quad& q) {
+        const Vec2* p = q.p;
+        // Mid-points as (a + b) / 2 and differences of them: the same bits
+        // whichever corner comes first, and only negated by a change of orientation.
+        const Vec2 m01 = (p[0] + p[1]) * 0.5, m23 = (p[2] + p[3]) * 0.5;
+        const Vec2 m12 = (p[1] + p[2]) * 0.5, m30 = (p[3] + p[0]) * 0.5;
+        const Vec2 d1 = m23 - m01, d2 = m30 - m12;
+        const double len1 = dot(d1, d1), len2 = dot(d2, d2);
+        auto before = [](Vec2 u, Vec2 v) { return u.x != v.x ? u.x < v.x : u.y < v.y; };
+        auto sorted = [&](Vec2& u, Vec2& v) { if (before(v, u)) std::swap(u, v); };
+        Vec2 from1 = m01, to1 = m23, from2 = m12, to2 = m30;
+        sorted(from1, to1), sorted(from2, to2);
+        // On equal lengths the bimedian whose sorted end points come first.
+        const bool first = len1 != len2 ? len1 > len2
+                                        : (from1 == from2 ? before(to1, to2) : before(from1, from2));
+        from = first ? from1 : from2, to = first ? to1 : to2;
+        const Vec2 d = to - from;
+        length2 = dot(d, d);
+        const Vec2 edge_a = first ? p[1] - p[0] : p[2] - p[1], edge_b = first ? p[3] - p[2] : p[0] - p[3];
+        const bool a_at_from = first ? from == m01 : from == m12;
+        w_from = std::fabs(cross(a_at_from ? edge_a : edge_b, d));
+        w_to = std::fabs(cross(a_at_from ? edge_b : edge_a, d));
+    }
+    // Whether the mean of the two ends' widths is below `width` texels.
+    bool thinner_than(double width) const {
+        const double sum = w_from + w_to;  // 2 x mean width x length
+        return sum * sum < 4 * width * width * length2;
+    }
+};
+
+// The mean of level l along the midline, weighted by the width (so a
+// perspective needle's wide near end counts for more, as in its box mean);
+// ends with no width, as a segment's, weigh length alone. A midline of no
+// length gives the texel it lies in.
+Sample midline_mean(const MipMap& mip, int l, const Midline& m) {
     Sample r;
     r.level = static_cast<float>(l);
-    r.path = Path::FFMCollapsed;
-    const Color4 anchor = mip.texel(l, static_cast<int>(std::floor(from.x)), static_cast<int>(std::floor(from.y)));
+    const Color4 anchor = mip.texel(l, static_cast<int>(std::floor(m.from.x)), static_cast<int>(std::floor(m.from.y)));
     r.color = anchor;
     r.texels = 1;
-    const double length2 = dot(d, d);
-    if (!(length2 > 0)) return r;
-    // Widths across the midline (times its length: only their ratio matters) at
-    // its start and end; ends with no width, as a segment's, weigh length alone.
-    double w_from = std::fabs(cross(a_at_from ? edge_a : edge_b, d));
-    double w_to = std::fabs(cross(a_at_from ? edge_b : edge_a, d));
-    if (!(w_from + w_to > 0)) w_from = w_to = 1;
+    if (!(m.length2 > 0)) return r;
+    const bool flat = !(m.w_from + m.w_to > 0);
+    const double w_from = flat ? 1 : m.w_from, w_to = flat ? 1 : m.w_to;
+    const Vec2 from = m.from, to = m.to, d = to - from;
     const Level& lv = mip.level(l);
     const bool inside = std::min(from.x, to.x) >= 0 && std::min(from.y, to.y) >= 0 &&
                         std::max(from.x, to.x) < lv.width && std::max(from.y, to.y) < lv.height;
-    const double inv_length2 = 1 / length2;
+    const double inv_length2 = 1 / m.length2;
     WeightedMean mean(anchor);
     r.texels = 0;
     walk_segment(from, to, [&](int i, int j, Vec2 s, Vec2 e) {
@@ -321,6 +334,16 @@ Sample midline_mean(const MipMap& mip, int l, const Quad& q) {
 }  // namespace
 
 Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
+    // The footprint at its level, as a thin trapezoid, when one may need it.
+    auto midline = [&] { return Midline(q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y)); };
+    if (opt_.midline_width > 0) {
+        const Midline m = midline();
+        if (m.thinner_than(opt_.midline_width)) {
+            Sample r = midline_mean(mip_, p.level, m);
+            r.path = Path::FFMMidline;
+            return r;
+        }
+    }
     int tri[2][3];
     const bool has_area = split(p, tri);
     Sample r;
@@ -343,12 +366,13 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
         if (filtered) return r;
     }
     // Snapping took all the area (or, with byte weights, rounded it away).
-    r.path = Path::FFMCollapsed;
     if (opt_.collapsed == Collapsed::Box) {
         r.color = span_box(mip_, p);
-        return r;
+    } else {
+        r = midline_mean(mip_, p.level, midline());
     }
-    return midline_mean(mip_, p.level, q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y));
+    r.path = Path::FFMCollapsed;
+    return r;
 }
 
 namespace {

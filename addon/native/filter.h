@@ -43,6 +43,7 @@ enum class Path : uint8_t {
     Supersample = 11,
     Degenerate = 12,   // zero-area footprint: length-weighted mean along its edges
     LevelFallback = 13,  // FFM window cannot hold the footprint even at the top level: trilinear
+    FFMMidline = 14,   // thinner than FilterOptions::midline_width: the mean along its midline
     Invalid = 255,     // a corner is not finite: colour 0, level 0, no texels
 };
 
@@ -72,6 +73,11 @@ struct FilterOptions {
     // when that reaches a finer level than one window.
     bool two_windows = true;
     Collapsed collapsed = Collapsed::Midline;
+    // ffm, ffm_adaptive: a footprint whose width at FFM's level (the mean of
+    // its ends' widths across its midline) is below this many texels is
+    // filtered along its midline as a collapsed one is, tables or not
+    // (Path::FFMMidline). 0: only collapsed footprints, the paper's FFM otherwise.
+    double midline_width = 0.0;
     ExactWindow exact_window = ExactWindow::Eq11;
     // EWA: longest ellipse axis at most this many times the shortest.
     double ewa_max_anisotropy = 16.0;

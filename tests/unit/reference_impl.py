@@ -402,12 +402,14 @@ def split(gx, gy, pos):
 
 
 def ffm(levels, quad_uv, M=16, snapping="midpoint", weights="float", wrap_u="repeat", wrap_v="repeat",
-        tie="right_top", collapsed="midline"):
+        tie="right_top", collapsed="midline", midline_width=0.0):
     """FFM for one footprint: dict(color, level, path, texels, tris) where path is
     "FFM", "FFM_COLLAPSED" or "LEVEL_FALLBACK" and tris the two triangles'
     snap-position triples. A collapsed footprint (no snapped area) is the
     width-weighted mean along the unsnapped quad's midline at the level
-    ("midline"; texels None) or the box over the snapped corners' span ("box")."""
+    ("midline"; texels None) or the box over the snapped corners' span ("box").
+    A footprint narrower than midline_width texels at the level
+    (width_across_midline) takes its midline mean, path "FFM_MIDLINE"."""
     q = period_shift(quad_uv, wrap_u, wrap_v)
     h0, w0 = levels[0].shape[:2]
     q0 = q * [w0, h0]
@@ -418,6 +420,9 @@ def ffm(levels, quad_uv, M=16, snapping="midpoint", weights="float", wrap_u="rep
     l, a, b = pl
     hl, wl = levels[l].shape[:2]
     qt = q0 * [wl / w0, hl / h0]
+    if midline_width > 0 and width_across_midline(qt) < midline_width:
+        return dict(color=midline_mean(levels[l], qt, wrap_u, wrap_v), level=l, path="FFM_MIDLINE", texels=None,
+                    tris=None)
     gx, gy, x0, y0, _, span = snap(qt, snapping, a, b, tie)
     gw = grid_size(snapping, a, b)[0]
     pos = [(gx[k] - x0) + (gy[k] - y0) * gw for k in range(4)]
@@ -603,24 +608,37 @@ def _cell_pieces(a, b):
     return sorted(ts)
 
 
-def midline_mean(level, q_texels, wrap_u="repeat", wrap_v="repeat"):
-    """FFM's collapsed footprints (ffm.cpp's midline_mean): the quad (level
-    texel coordinates) as a thin trapezoid between the opposite edges whose
-    mid-points lie farthest apart; the integral of the texels along the segment
-    joining those mid-points, weighted by the quad's width across it, linear
-    from one end to the other. A quad that is a point gives its texel."""
+def midline(q_texels):
+    """The quad (level texel coordinates) as a thin trapezoid: its midline, the
+    bimedian (segment joining the mid-points of opposite edges) that is
+    longer, ties to the one whose sorted end points come first; returns its
+    ends a, b and the widths across it there, times its length."""
     p = np.asarray(q_texels, np.float64)
     mids = [(p[k] + p[(k + 1) % 4]) / 2 for k in range(4)]
     len2 = [np.sum((mids[k + 2] - mids[k]) ** 2) for k in (0, 1)]
-    # equal lengths: the bimedian whose end points, sorted (x, then y), come first
     ends = [sorted([tuple(mids[k]), tuple(mids[k + 2])]) for k in (0, 1)]
     k = (0 if len2[0] > len2[1] else 1) if len2[0] != len2[1] else (0 if ends[0] < ends[1] else 1)
     a, b = mids[k], mids[k + 2]
     d = b - a
+    width = lambda e: abs(e[0] * d[1] - e[1] * d[0])  # noqa: E731  (times |d|)
+    return a, b, width(p[k + 1] - p[k]), width(p[(k + 3) % 4] - p[k + 2])
+
+
+def width_across_midline(q_texels):
+    """Mean of the widths across the midline at its two ends, in texels."""
+    a, b, wa, wb = midline(q_texels)
+    length = math.hypot(*(b - a))
+    return (wa + wb) / (2 * length) if length > 0 else 0.0
+
+
+def midline_mean(level, q_texels, wrap_u="repeat", wrap_v="repeat"):
+    """FFM's thin footprints (ffm.cpp's midline_mean): the integral of the
+    texels along the midline, weighted by the quad's width across it, linear
+    from one end to the other. A midline of no length gives its texel."""
+    a, b, wa, wb = midline(q_texels)
+    d = b - a
     if not d.any():
         return texel(level, floor(a[0]), floor(a[1]), wrap_u, wrap_v)
-    width = lambda e: abs(e[0] * d[1] - e[1] * d[0])  # noqa: E731  (times |d|)
-    wa, wb = width(p[k + 1] - p[k]), width(p[(k + 3) % 4] - p[k + 2])
     if wa + wb == 0:
         wa = wb = 1.0
     acc, total = 0.0, 0.0

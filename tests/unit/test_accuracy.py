@@ -45,3 +45,8 @@ def test_float_and_byte_weights_are_close(plane):
     # NOTES.md: byte weights change the error by little
     b, f = _rmse(plane, "ffm", M=16, weights="byte"), _rmse(plane, "ffm", M=16, weights="float")
     assert abs(b - f) < 0.05 * f, (b, f)
+
+
+def test_midline_for_thin_footprints_beats_the_tables(plane):
+    # filter_modes.py measures how much, on every set and both textures
+    assert _rmse(plane, "ffm", M=16, midline_width=1.0) < 0.9 * _rmse(plane, "ffm", M=16)

@@ -393,7 +393,8 @@ def test_any_finite_footprint_gives_a_finite_in_range_colour(mode, corners, jitt
     q = np.array(corners, np.float64)[None]
     q = q + jitter * np.arange(8).reshape(1, 4, 2)
     lo = min(float(tex.min()), 0.0) if wrap == "black" else float(tex.min())
-    for kw in ([dict(M=8), dict(M=64, snapping="integer", weights="float")] if mode.startswith("ffm") else [{}]):
+    ffm_options = [dict(M=8), dict(M=64, snapping="integer", weights="float"), dict(M=16, midline_width=2.0)]
+    for kw in (ffm_options if mode.startswith("ffm") else [{}]):
         r = ffmip.filter(mip, q, mode=mode, **kw)
         assert int(r.path[0]) != int(P.INVALID)
         assert np.isfinite(r.colors).all() and np.isfinite(r.level).all(), (r.colors, r.level)

@@ -39,7 +39,9 @@ lattice_quads = st.lists(st.tuples(st.integers(-40, 80), st.integers(-40, 80)), 
 
 
 def _opts(mode):
-    return [dict(M=M, snapping=s) for M in (8, 16, 64) for s in ("midpoint", "integer")] if mode.startswith("ffm") else [{}]
+    if not mode.startswith("ffm"):
+        return [{}]
+    return [dict(M=M, snapping=s) for M in (8, 16, 64) for s in ("midpoint", "integer")] + [dict(M=16, midline_width=1.0)]
 
 
 def _near_grid(q, mip):

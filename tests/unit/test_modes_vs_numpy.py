@@ -234,6 +234,28 @@ def test_ffm_float_weights_match_numpy_reimplementation(M, snapping, wrap):
     assert not mism, f"{len(mism)} of {len(q)} differ, first: {mism[0]}"
 
 
+@pytest.mark.parametrize("M", [8, 16, 64])
+@pytest.mark.parametrize("width", [0.5, 1.0])
+def test_ffm_midline_width_matches_numpy(M, width):
+    """midline_width: footprints narrower than it at FFM's level take the mean
+    along their midline (FFM_MIDLINE), the others FFM as before, bit for bit."""
+    h, w = 64, 48
+    tex = random_texture(h, w, 3, seed=M + 7)
+    mip = ffmip.MipMap(tex, "repeat")
+    levels = levels_of(mip)
+    q = np.concatenate([mixed_quads(80, w, h, seed=M), convex_quads(80, w, h, seed=M, size=(0.2, 4.0), aspect=(4.0, 64.0))])
+    r = ffmip.filter(mip, q, mode="ffm", M=M, weights="float", midline_width=width)
+    plain = ffmip.filter(mip, q, mode="ffm", M=M, weights="float")
+    thin = r.path == int(ffmip.Path.FFM_MIDLINE)
+    assert 5 <= thin.sum() <= len(q) - 5, "the set must have thin and wide footprints"
+    np.testing.assert_array_equal(r.colors[~thin], plain.colors[~thin])
+    for k in range(len(q)):
+        d = R.ffm(levels, q[k], M, "midpoint", "float", "repeat", "repeat", midline_width=width)
+        assert ffmip.Path(int(r.path[k])).name == d["path"], k
+        assert r.level[k] == d["level"]
+        np.testing.assert_allclose(r.colors[k], d["color"], atol=2e-5)
+
+
 @pytest.mark.parametrize("M,snapping", list(_ffm_cases()))
 def test_ffm_byte_weights_match_numpy_reimplementation(M, snapping):
     """The level, snap, split and normalisation re-derived; the bytes taken from
