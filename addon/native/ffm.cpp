@@ -303,9 +303,10 @@ struct Midline {
 // perspective needle's wide near end counts for more, as in its box mean);
 // ends with no width, as a segment's, weigh length alone. A midline of no
 // length gives the texel it lies in.
-Sample midline_mean(const MipMap& mip, int l, const Midline& m) {
+Sample midline_mean(const MipMap& mip, int l, const Midline& m, Path path) {
     Sample r;
     r.level = static_cast<float>(l);
+    r.path = path;
     const Color4 anchor = mip.texel(l, static_cast<int>(std::floor(m.from.x)), static_cast<int>(std::floor(m.from.y)));
     r.color = anchor;
     r.texels = 1;
@@ -334,15 +335,9 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m) {
 }  // namespace
 
 Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
-    // The footprint at its level, as a thin trapezoid, when one may need it.
-    auto midline = [&] { return Midline(q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y)); };
     if (opt_.midline_width > 0) {
-        const Midline m = midline();
-        if (m.thinner_than(opt_.midline_width)) {
-            Sample r = midline_mean(mip_, p.level, m);
-            r.path = Path::FFMMidline;
-            return r;
-        }
+        const Midline m(q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y));
+        if (m.thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, m, Path::FFMMidline);
     }
     int tri[2][3];
     const bool has_area = split(p, tri);
@@ -368,11 +363,11 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     // Snapping took all the area (or, with byte weights, rounded it away).
     if (opt_.collapsed == Collapsed::Box) {
         r.color = span_box(mip_, p);
-    } else {
-        r = midline_mean(mip_, p.level, midline());
+        r.path = Path::FFMCollapsed;
+        return r;
     }
-    r.path = Path::FFMCollapsed;
-    return r;
+    return midline_mean(mip_, p.level, Midline(q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y)),
+                        Path::FFMCollapsed);
 }
 
 namespace {
