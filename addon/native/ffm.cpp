@@ -311,8 +311,12 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, Path path) {
     r.color = anchor;
     r.texels = 1;
     if (!(m.length2 > 0)) return r;
-    const bool flat = !(m.w_from + m.w_to > 0);
-    const double w_from = flat ? 1 : m.w_from, w_to = flat ? 1 : m.w_to;
+    // Widths relative to their sum, so that the weights sum to about one half
+    // whatever the quad's size: a float weight of a quad 1e-15 texels wide
+    // would underflow, and its mean with it.
+    const double widths = m.w_from + m.w_to;
+    const bool flat = !(widths > 0);
+    const double w_from = flat ? 0.5 : m.w_from / widths, w_to = flat ? 0.5 : m.w_to / widths;
     const Vec2 from = m.from, to = m.to, d = to - from;
     const Level& lv = mip.level(l);
     const bool inside = std::min(from.x, to.x) >= 0 && std::min(from.y, to.y) >= 0 &&

@@ -386,6 +386,7 @@ corner = st.tuples(coord, coord)
        jitter=st.sampled_from([0.0, 1e-9, 1e-15]),
        key=st.sampled_from([(1, 1, "repeat"), (3, 5, "clamp"), (16, 16, "black"), (37, 29, "repeat")]))
 @example(corners=[(1.5, 0.0)] * 4, jitter=1e-9, key=(1, 1, "repeat"))  # found by hypothesis
+@example(corners=[(0.0, 0.0)] * 4, jitter=1e-15, key=(1, 1, "repeat"))  # found by hypothesis: a midline 1e-15 wide
 def test_any_finite_footprint_gives_a_finite_in_range_colour(mode, corners, jitter, key):
     h, w, wrap = key
     tex = random_texture(h, w, 2, seed=h + w)
