@@ -134,7 +134,11 @@ struct QuadRegion {
     Vec2 v[2][4];
     double area = 0;  // total, positive
 
-    bool empty(double extent) const { return !(area > 1e-12 * extent * extent); }
+    // No area to integrate: none, or less than 1e-9 of the squared extent. The
+    // exact integral is a sum of edge terms as large as the extent squared;
+    // divided by a sliver's area, their rounding (1e-16 each) would show in the
+    // mean, while the mean along the edges, its limit, is then as close.
+    bool empty(double extent) const { return !(area > 1e-9 * extent * extent); }
 };
 
 // Point where segments a-b and c-d cross properly (interiors), if they do.

@@ -41,7 +41,7 @@ enum class Path : uint8_t {
     EWA = 9,
     Reference = 10,
     Supersample = 11,
-    Degenerate = 12,   // zero-area footprint: length-weighted mean along its edges
+    Degenerate = 12,   // (near-)zero-area footprint: length-weighted mean along its edges
     LevelFallback = 13,  // FFM window cannot hold the footprint even at the top level: trilinear
     FFMMidline = 14,   // thinner than FilterOptions::midline_width: the mean along its midline
     Invalid = 255,     // a corner is not finite: colour 0, level 0, no texels

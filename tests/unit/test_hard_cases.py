@@ -387,6 +387,8 @@ corner = st.tuples(coord, coord)
        key=st.sampled_from([(1, 1, "repeat"), (3, 5, "clamp"), (16, 16, "black"), (37, 29, "repeat")]))
 @example(corners=[(1.5, 0.0)] * 4, jitter=1e-9, key=(1, 1, "repeat"))  # found by hypothesis
 @example(corners=[(0.0, 0.0)] * 4, jitter=1e-15, key=(1, 1, "repeat"))  # found by hypothesis: a midline 1e-15 wide
+@example(corners=[(0.0, -91.0), (0.0, 0.5), (0.0, -91.0), (-12.0, 0.0)], jitter=1e-9,
+         key=(3, 5, "clamp"))  # found by hypothesis: a sliver whose exact integral was rounding
 def test_any_finite_footprint_gives_a_finite_in_range_colour(mode, corners, jitter, key):
     h, w, wrap = key
     tex = random_texture(h, w, 2, seed=h + w)
