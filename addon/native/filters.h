@@ -58,8 +58,8 @@ class FFMFilter {
 
   private:
     bool plan(const Quad& q0, bool fit, Plan& p) const;
-    // Filters the planned window with table weights; q0 is the unsnapped quad
-    // in level-0 texels, for the collapsed case.
+    // Filters the planned window with table weights, or along the midline of
+    // q0 (the unsnapped quad in level-0 texels) where it is collapsed or thin.
     Sample execute(const Plan& p, const Quad& q0);
     const WeightTable& table(int shape);
 
