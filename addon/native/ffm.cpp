@@ -340,7 +340,7 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, Path path) {
 
 Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     if (opt_.midline_width > 0) {
-        const Midline m(q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y));
+        const Midline m(at_level(q0, p.level));
         if (m.thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, m, Path::FFMMidline);
     }
     int tri[2][3];
@@ -370,8 +370,7 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
         r.path = Path::FFMCollapsed;
         return r;
     }
-    return midline_mean(mip_, p.level, Midline(q0.scaled(level_scale_[p.level].x, level_scale_[p.level].y)),
-                        Path::FFMCollapsed);
+    return midline_mean(mip_, p.level, Midline(at_level(q0, p.level)), Path::FFMCollapsed);
 }
 
 namespace {
@@ -460,7 +459,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     const int level = p.level;
     // Canonical labels: the coverage sums then run in one order for every
     // labelling, so the result is bit-identical whatever the starting corner.
-    const Quad q = canonical(q0).scaled(level_scale_[level].x, level_scale_[level].y);
+    const Quad q = at_level(canonical(q0), level);
     const QuadRegion region = quad_region(q);
     const Box box = q.bounds();
     if (region.empty(box.extent())) return edge_mean(mip_, level, q);

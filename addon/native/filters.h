@@ -62,6 +62,8 @@ class FFMFilter {
     // q0 (the unsnapped quad in level-0 texels) where it is collapsed or thin.
     Sample execute(const Plan& p, const Quad& q0);
     const WeightTable& table(int shape);
+    // q0 (level-0 texels) in the texels of level l.
+    Quad at_level(const Quad& q0, int l) const { return q0.scaled(level_scale_[l].x, level_scale_[l].y); }
 
     const MipMap& mip_;
     const FilterOptions& opt_;
