@@ -23,12 +23,16 @@ struct Footprint {
     // The pixel centre in UV: where the diagonals cross (exact under a
     // projective map); the corner mean stands in where they do not cross.
     // Crossing test on numerators, so only a crossing costs a division.
+    // Diagonals parallel to within rounding (|sin| <= 1e-12: a collinear quad's
+    // cross product is rounding, whose sign and size hang on the labels) do
+    // not cross; the test's terms change at most sign under relabelling.
     Vec2 center() const {
         const Vec2* p = uv.p;
         const Vec2 d1 = p[2] - p[0], d2 = p[3] - p[1], e = p[1] - p[0];
         const double den = cross(d1, d2), tn = cross(e, d2), sn = cross(e, d1);
-        const bool crosses = den > 0 ? (tn > 0 && tn < den && sn > 0 && sn < den)
-                                     : (den < 0 && tn < 0 && tn > den && sn < 0 && sn > den);
+        const bool parallel = den * den <= 1e-24 * (dot(d1, d1) * dot(d2, d2));
+        const bool crosses = !parallel && (den > 0 ? (tn > 0 && tn < den && sn > 0 && sn < den)
+                                                   : (tn < 0 && tn > den && sn < 0 && sn > den));
         return crosses ? p[0] + d1 * (tn / den) : corner_mean(uv);
     }
 };

@@ -147,12 +147,13 @@ def cross(a, b) -> float:
 
 
 def footprint_center(q) -> np.ndarray:
-    """Where the diagonals cross, if they cross inside both; else the corner mean."""
+    """Where the diagonals cross, if they cross inside both; else the corner mean
+    (also where they are parallel to within rounding, |sin| <= 1e-12)."""
     p = np.asarray(q, np.float64)
     d1, d2 = p[2] - p[0], p[3] - p[1]
     den = cross(d1, d2)
     c = corner_mean(p)
-    if den != 0:
+    if den * den > 1e-24 * (np.dot(d1, d1) * np.dot(d2, d2)):
         t = cross(p[1] - p[0], d2) / den
         s = cross(p[1] - p[0], d1) / den
         if 0 < t < 1 and 0 < s < 1:

@@ -107,6 +107,8 @@ def test_corner_order_and_orientation_random_quads(mode, key, seed, wrap):
 @example(key=(16, 16, 3), corners=[(-30, 56), (-30, -30), (-30, 56), (45, 13)], denom=1, wrap="repeat")  # found by hypothesis
 @example(key=(16, 16, 3), corners=[(1, 0), (0, 1), (1, 3), (-1, 1)], denom=1, wrap="repeat")  # found by hypothesis
 @example(key=(16, 16, 3), corners=[(-1, 1), (0, 0), (-1, -1), (-8, 0)], denom=1, wrap="repeat")  # found by hypothesis
+@example(key=(64, 48, 4), corners=[(-15, -16), (-15, -16), (25, 64), (29, 72)], denom=2,
+         wrap="black")  # found by hypothesis: collinear corners, diagonals parallel but for rounding
 def test_corner_order_and_orientation_lattice_quads(mode, key, corners, denom, wrap):
     """Corners on a texel lattice (grid lines, coincident and collinear corners
     are common): the tie rules must not depend on labels either."""
