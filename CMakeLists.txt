@@ -16,6 +16,7 @@ pybind11_add_module(_native
   addon/native/mipmap.cpp
   addon/native/tables.cpp
   addon/native/filter.cpp
+  addon/native/parallel.cpp
   addon/native/footprint_assembly.cpp
   addon/native/ffm.cpp
   addon/native/ewa.cpp

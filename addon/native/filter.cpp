@@ -3,71 +3,18 @@
 // is bit-identical for any thread count.
 #include "filter.h"
 
-#include <algorithm>
-#include <atomic>
 #include <cstring>
-#include <exception>
-#include <mutex>
-#include <thread>
-#include <vector>
 
+#include "parallel.h"
 #include "sampling.h"
 
 namespace ffmip {
 
 namespace {
 
-// Runs body(begin, end) over [0, n) in chunks, with `threads` workers (0: one
-// per core).
-//  * Each worker walks its own contiguous share of the chunks, so the pixels
-//    one core filters lie side by side, as do the texels they read; a worker
-//    done with its share takes chunks from the others' shares.
-//  * With more than one worker the calling thread only waits. What the workers
-//    share (the filter object, the closures) lives on its stack, just above
-//    the frames where a working caller would write its per-pixel state: a
-//    cache line holding both passed between the cores at every pixel, and two
-//    threads of FFM took 1.2 to 1.9 times one thread's CPU time, varying from
-//    run to run with the stack's address (a kilobyte of padding between the
-//    two cured it as well). The workers have stacks of their own.
-template <class Body>
-void parallel_for(int64_t n, int threads, Body&& body) {
-    constexpr int64_t kChunk = 1024;
-    const int64_t chunks = (n + kChunk - 1) / kChunk;
-    int workers = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    workers = static_cast<int>(std::min<int64_t>(workers, chunks));
-    if (workers <= 1) {
-        for (int64_t begin = 0; begin < n; begin += kChunk) body(begin, std::min(n, begin + kChunk));
-        return;
-    }
-    struct alignas(64) Share {  // a cache line each: workers count on their own
-        std::atomic<int64_t> next;
-        int64_t end;
-    };
-    std::vector<Share> shares(workers);
-    for (int k = 0; k < workers; ++k) {
-        shares[k].next = chunks * k / workers;
-        shares[k].end = chunks * (k + 1) / workers;
-    }
-    std::exception_ptr error;
-    std::mutex error_mutex;
-    auto work = [&](int k) {
-        try {
-            for (int v = 0; v < workers; ++v) {
-                Share& share = shares[(k + v) % workers];
-                for (int64_t c; (c = share.next.fetch_add(1)) < share.end;)
-                    body(c * kChunk, std::min(n, (c + 1) * kChunk));
-            }
-        } catch (...) {
-            std::lock_guard<std::mutex> lock(error_mutex);
-            if (!error) error = std::current_exception();
-            for (Share& share : shares) share.next = share.end;  // stop the others early
-        }
-    };
-    std::vector<std::thread> pool;
-    for (int k = 0; k < workers; ++k) pool.emplace_back(work, k);
-    for (auto& t : pool) t.join();
-    if (error) std::rethrow_exception(error);
-}
+// Pixels a worker takes at a time: small enough that the workers finish within
+// a few microseconds of each other, large enough that taking one costs nothing.
+constexpr int64_t kChunk = 256;
 
 // Runs sample(fp) over the batch: the mode is dispatched once per batch, so
 // each mode's loop is compiled with its filter inlined.
@@ -75,7 +22,7 @@ template <class SampleFn>
 void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
                SampleFn&& sample) {
     const int C = mip.channels();
-    parallel_for(n, threads, [&](int64_t begin, int64_t end) {
+    parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
         for (int64_t k = begin; k < end; ++k) {
             Footprint fp;
             Sample s;  // Invalid: colour 0, level 0, no texels
@@ -124,7 +71,7 @@ void paper_premise_batch(const MipMap& mip, const double* quads, int64_t n, int 
     opt.M = M;
     opt.snapping = snapping;
     FFMFilter ffm(mip, opt);
-    parallel_for(n, threads, [&](int64_t begin, int64_t end) {
+    parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
         for (int64_t k = begin; k < end; ++k) {
             Footprint fp;
             result[k] = make_footprint(mip, quads + 8 * k, fp) ? ffm.paper_premise(fp) : 2;

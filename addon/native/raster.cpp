@@ -9,11 +9,11 @@
 #include "raster.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <limits>
-#include <thread>
 #include <vector>
+
+#include "parallel.h"
 
 namespace ffmip {
 namespace {
@@ -152,24 +152,6 @@ bool corner_uv(const RasterCamera& cam, const Setup& s, double x, double y, doub
     return true;
 }
 
-template <class Body>
-void parallel_chunks(int64_t chunks, int threads, Body&& body) {
-    int workers = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    workers = static_cast<int>(std::min<int64_t>(workers, std::max<int64_t>(chunks, 1)));
-    std::atomic<int64_t> next{0};
-    auto run = [&] {
-        for (int64_t c; (c = next.fetch_add(1)) < chunks;) body(c);
-    };
-    if (workers <= 1) {
-        run();
-        return;
-    }
-    std::vector<std::thread> pool;
-    for (int w = 1; w < workers; ++w) pool.emplace_back(run);
-    run();
-    for (auto& t : pool) t.join();
-}
-
 }  // namespace
 
 void rasterize(const RasterCamera& cam, const RasterTriangles& tris, int threads, const RasterOutput& out) {
@@ -188,9 +170,8 @@ void rasterize(const RasterCamera& cam, const RasterTriangles& tris, int threads
     std::vector<Setup> setup(tris.count);
     std::vector<uint8_t> live(tris.count, 0);
     const int64_t setup_chunk = 4096;
-    parallel_chunks((tris.count + setup_chunk - 1) / setup_chunk, threads, [&](int64_t c) {
-        const int64_t end = std::min(tris.count, (c + 1) * setup_chunk);
-        for (int64_t i = c * setup_chunk; i < end; ++i)
+    parallel_for(tris.count, setup_chunk, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t i = begin; i < end; ++i)
             live[i] = setup_triangle(cam, tris.positions + 9 * i, tris.uvs + 6 * i, tris.object[i], setup[i]);
     });
     const int bands = (H + kBandRows - 1) / kBandRows;
@@ -201,7 +182,7 @@ void rasterize(const RasterCamera& cam, const RasterTriangles& tris, int threads
     }
 
     // 2 and 3, per band.
-    parallel_chunks(bands, threads, [&](int64_t b) {
+    parallel_for(bands, 1, threads, [&](int64_t b, int64_t) {
         const int r0 = static_cast<int>(b) * kBandRows, r1 = std::min(H, r0 + kBandRows);
         std::vector<double> depth(static_cast<size_t>(r1 - r0) * W, std::numeric_limits<double>::infinity());
         std::vector<int32_t> best(static_cast<size_t>(r1 - r0) * W, -1);

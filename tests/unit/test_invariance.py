@@ -182,10 +182,11 @@ def test_thread_count_is_bit_identical(mode):
     q[::997] = np.nan  # invalid pixels sprinkled through the chunks
     for kw in _opts(mode)[:3]:
         r1 = ffmip.filter(mip, q, mode=mode, threads=1, **kw)
-        for t in (2, 0, 3):
-            rt = ffmip.filter(mip, q, mode=mode, threads=t, **kw)
+        # 300 quads: fewer chunks than some of the thread counts
+        for t, n in ((2, len(q)), (0, len(q)), (3, len(q)), (3, 300)):
+            rt = ffmip.filter(mip, q[:n], mode=mode, threads=t, **kw)
             for f in ("colors", "level", "texels", "path"):
-                assert same_bits(getattr(r1, f), getattr(rt, f)), (mode, kw, t, f)
+                assert same_bits(getattr(r1, f)[:n], getattr(rt, f)), (mode, kw, t, n, f)
 
 
 def test_integer_snapping_does_not_depend_on_labels_when_a_corner_sits_at_the_centre():
