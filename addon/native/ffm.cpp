@@ -42,7 +42,7 @@ struct Snapped {
 //    rule), at negative coordinates and across repeat seams alike.
 //  * Integer: the grid corner outward from the quad's centre on each axis, so
 //    the snapped quad contains the original and keeps an interior.
-Snapped snap(const Quad& q0, Vec2 scale, Snapping snapping) {
+Snapped snap(const Quad& q0, const Vec2& scale, Snapping snapping) {
     const Quad q = q0.scaled(scale.x, scale.y);
     Snapped s;
     if (snapping == Snapping::Midpoint) {

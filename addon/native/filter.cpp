@@ -25,8 +25,11 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
     parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
         for (int64_t k = begin; k < end; ++k) {
             Footprint fp;
-            Sample s;  // Invalid: colour 0, level 0, no texels
-            if (make_footprint(mip, quads + 8 * k, fp)) s = sample(fp);
+            // Built in place (no copy of a returned Sample, whose fields a
+            // copy would read back in wider loads than the filter stored
+            // them with: a stall of a dozen cycles a pixel). Sample{}: Invalid,
+            // colour 0, level 0, no texels.
+            const Sample s = make_footprint(mip, quads + 8 * k, fp) ? sample(fp) : Sample{};
             float* color = out.colors + k * C;
             if (C == 4) {
                 std::memcpy(color, s.color.v, sizeof s.color.v);  // one 16-byte store
