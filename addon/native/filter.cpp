@@ -16,6 +16,17 @@ namespace {
 // a few microseconds of each other, large enough that taking one costs nothing.
 constexpr int64_t kChunk = 256;
 
+// Pixels ahead whose corners the batch loop asks the memory system for.
+constexpr int64_t kPrefetchAhead = 16;
+
+inline void prefetch(const void* address) {
+#if defined(__GNUC__) || defined(__clang__)
+    __builtin_prefetch(address);
+#else
+    (void)address;
+#endif
+}
+
 // Runs sample(fp) over the batch: the mode is dispatched once per batch, so
 // each mode's loop is compiled with its filter inlined.
 template <class SampleFn>
@@ -24,6 +35,11 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
     const int C = mip.channels();
     parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
         for (int64_t k = begin; k < end; ++k) {
+            // The corners stream in at 64 bytes a pixel, and the hardware's own
+            // prefetching did not keep up: on the grazing plane (18.7 MB of
+            // corners) trilinear waited on them for a quarter of its time,
+            // nearest for over half.
+            if (k + kPrefetchAhead < n) prefetch(quads + 8 * (k + kPrefetchAhead));
             Footprint fp;
             // Built in place (no copy of a returned Sample, whose fields a
             // copy would read back in wider loads than the filter stored
