@@ -478,23 +478,29 @@ Sample FFMFilter::exact(const Footprint& fp) {
     Sample r;
     r.level = static_cast<float>(level);
     r.path = Path::FFMExact;
-    WeightedMean mean(Color4{});
-    bool anchored = false;
     // Inside the level the cells' texels are read in place; else with the wrap rules.
     const Level& lv = mip_.level(level);
     const bool inside = x0 >= 0 && y0 >= 0 && x0 + w <= lv.width && y0 + h <= lv.height;
-    for (int y = 0; y < h; ++y) {
-        const Color4* row = inside ? &lv.at(x0, y0 + y) : nullptr;
+    auto texel = [&](int x, int y) { return inside ? lv.at(x0 + x, y0 + y) : mip_.texel(level, x0 + x, y0 + y); };
+    auto weight = [&](int x, int y) { return static_cast<float>(grid.coverage(x, y)); };
+    // The first covered cell anchors the mean, found before the sum starts: a
+    // mean set up inside the loop kept its sums in scalar registers, stored
+    // one by one and read back as a vector at the end (a stall).
+    int first = 0;
+    while (first < w * h && !(weight(first % w, first / w) > 0)) ++first;
+    if (first == w * h) {
+        r.color = mip_.texel(level, x0, y0);
+        return r;
+    }
+    WeightedMean mean(texel(first % w, first / w));
+    for (int y = first / w; y < h; ++y)
         for (int x = 0; x < w; ++x) {
-            const float c = static_cast<float>(grid.coverage(x, y));
+            const float c = weight(x, y);
             if (!(c > 0)) continue;
-            const Color4 t = inside ? row[x] : mip_.texel(level, x0 + x, y0 + y);
-            if (!anchored) mean = WeightedMean(t), anchored = true;
-            mean.add(t, c);
+            mean.add(texel(x, y), c);
             ++r.texels;
         }
-    }
-    r.color = anchored ? mean.mean() : mip_.texel(level, x0, y0);
+    r.color = mean.mean();
     return r;
 }
 
