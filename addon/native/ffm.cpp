@@ -411,7 +411,9 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
 
     Plan one;
     if (!plan(q0, true, one)) return level_fallback(mip_, fp);
-    if (opt_.two_windows) {
+    // Level 0 has no finer level to reach: half the grazing plane's distorted
+    // footprints stop here without planning two halves.
+    if (opt_.two_windows && one.level > 0) {
         // Two windows (Fig. 6): halves cut across the longer pair of edges, each
         // filtered with its own M-texel window, when that reaches a finer level.
         const Vec2* p = q0.p;
