@@ -437,7 +437,9 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
             h[1] = {{m03, m12, p[2], p[3]}};
         }
         Plan ph[2];
-        if (plan(h[0], true, ph[0]) && plan(h[1], true, ph[1]) && std::max(ph[0].level, ph[1].level) < one.level) {
+        // Each half must reach a finer level: the second is not planned when the first does not.
+        auto finer = [&](int k) { return plan(h[k], true, ph[k]) && ph[k].level < one.level; };
+        if (finer(0) && finer(1)) {
             const Sample s0 = execute(ph[0], h[0]), s1 = execute(ph[1], h[1]);
             const double a0 = polygon_area(h[0].p, 4), a1 = polygon_area(h[1].p, 4);
             const float f = a0 + a1 > 0 ? static_cast<float>(a1 / (a0 + a1)) : 0.5f;
