@@ -10,6 +10,13 @@ int worker_count(int threads) {
     return threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
+// Not inlined, whatever link-time optimisation would do: the gap below must
+// lie in a frame of its own, between the caller's frames and task(0)'s.
+#if defined(_MSC_VER)
+__declspec(noinline)
+#else
+__attribute__((noinline))
+#endif
 void run_on_workers(int count, const std::function<void(int)>& task) {
     std::vector<std::thread> threads;
     threads.reserve(count > 1 ? count - 1 : 0);
