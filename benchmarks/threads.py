@@ -6,7 +6,7 @@ over two threads') and the CPU-time ratio (two threads' process CPU time over
 one thread's). A CPU-time ratio near 1 means the two threads do the same work
 as one; above 1, they slow each other down (cache lines passing between the
 cores, shared caches). What the speed-up loses beyond that is time a thread
-waits: for the second thread to start, or for the other to finish. A second
+waits: for the second thread to wake, or for the other to finish. A second
 table times calls of growing size, where that wait shows as a fixed cost.
 
     python benchmarks/threads.py [--footprints 20000] [--repeats 15]
@@ -69,14 +69,16 @@ def main() -> int:
 
     # Calls of growing size: two threads' time minus half of one thread's is
     # what a call pays for having a second thread, beyond the work it shares.
+    # Small calls run on fewer workers (filter.cpp's pixels_per_worker).
     plane = sets["grazing_plane"]
-    print("\ntrilinear on the first n grazing-plane footprints:\n")
-    print("| n | ms 1 thread | ms 2 threads | speed-up | 2 threads - half of 1 (us) |")
-    print("|---:|---:|---:|---:|---:|")
-    for n in (2048, 8192, 32768, 131072):
-        r = alternate(mip, plane[:n], "trilinear", {}, args.repeats)
-        w1, w2 = r[1][0], r[2][0]
-        print(f"| {n:,} | {w1 * 1e3:.3f} | {w2 * 1e3:.3f} | {w1 / w2:.2f}x | {(w2 - w1 / 2) * 1e6:.0f} |")
+    print("\nCalls on the first n grazing-plane footprints:\n")
+    print("| mode | n | ms 1 thread | ms 2 threads | speed-up | 2 threads - half of 1 (us) |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for mode in ("trilinear", "ffm", "reference"):
+        for n in (512, 2048, 8192, 32768):
+            r = alternate(mip, plane[:n], mode, {}, args.repeats)
+            w1, w2 = r[1][0], r[2][0]
+            print(f"| {mode} | {n:,} | {w1 * 1e3:.3f} | {w2 * 1e3:.3f} | {w1 / w2:.2f}x | {(w2 - w1 / 2) * 1e6:.0f} |")
     return 0
 
 

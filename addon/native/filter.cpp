@@ -3,6 +3,7 @@
 // is bit-identical for any thread count.
 #include "filter.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "parallel.h"
@@ -15,6 +16,27 @@ namespace {
 // Pixels a worker takes at a time: small enough that the workers finish within
 // a few microseconds of each other, large enough that taking one costs nothing.
 constexpr int64_t kChunk = 256;
+
+// Pixels each worker must have before a batch takes it: waking a pool thread
+// cost the caller up to 0.1 ms on the development VM, so a worker should get
+// several times that of work (two threads were slower than one below these;
+// `benchmarks/threads.py` times calls of growing size). Per-pixel costs differ
+// a hundredfold between the modes (benchmarks/filter_modes.py).
+int64_t pixels_per_worker(Mode mode) {
+    switch (mode) {
+        case Mode::Nearest:
+        case Mode::Bilinear:
+        case Mode::Trilinear: return 4096;
+        case Mode::FootprintAssembly:
+        case Mode::FFM:
+        case Mode::FFMAdaptive: return 1024;
+        case Mode::FFMExact: return 512;
+        case Mode::EWA: return 256;
+        case Mode::Supersample:
+        case Mode::Reference: return 128;
+    }
+    return 1024;
+}
 
 // Pixels ahead whose corners the batch loop asks the memory system for.
 constexpr int64_t kPrefetchAhead = 16;
@@ -68,7 +90,9 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
                              opt.mode == Mode::Reference || opt.mode == Mode::Supersample;
     if (!level0_only) mip.build_pyramid();
     FFMFilter ffm(mip, opt);
-    auto run = [&](auto&& sample) { run_batch(mip, quads, n, opt.threads, out, sample); };
+    const int threads = static_cast<int>(
+        std::clamp<int64_t>(n / pixels_per_worker(opt.mode), 1, worker_count(opt.threads)));
+    auto run = [&](auto&& sample) { run_batch(mip, quads, n, threads, out, sample); };
     switch (opt.mode) {
         case Mode::Nearest: return run([&](const Footprint& fp) { return sample_nearest(mip, fp); });
         case Mode::Bilinear: return run([&](const Footprint& fp) { return sample_bilinear(mip, fp); });

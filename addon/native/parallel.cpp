@@ -1,8 +1,14 @@
-// Worker threads for parallel_for.
+// Worker threads for parallel_for: a process-wide pool whose threads sleep
+// between batches.
 #include "parallel.h"
 
+#include <condition_variable>
 #include <system_error>
 #include <thread>
+
+#ifndef _WIN32
+#include <pthread.h>
+#endif
 
 namespace ffmip {
 
@@ -10,28 +16,107 @@ int worker_count(int threads) {
     return threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
-// Not inlined, whatever link-time optimisation would do: the gap below must
-// lie in a frame of its own, between the caller's frames and task(0)'s.
+namespace {
+
+// Not inlined, whatever link-time optimisation would do: the gap must lie in
+// a frame of its own, between the caller's frames and task(0)'s.
 #if defined(_MSC_VER)
 __declspec(noinline)
 #else
 __attribute__((noinline))
 #endif
-void run_on_workers(int count, const std::function<void(int)>& task) {
-    std::vector<std::thread> threads;
-    threads.reserve(count > 1 ? count - 1 : 0);
-    try {
-        for (int k = 1; k < count; ++k) threads.emplace_back(task, k);
-    } catch (const std::system_error&) {
-        // Out of threads: fewer workers share the batch (every worker's
-        // chunks are open to all of them).
-    }
+void run_below_gap(const std::function<void(int)>& task) {
     // 256 bytes of stack that nothing writes while the caller works: the
     // caller's per-pixel frames sit below it, what the workers read above.
     volatile char gap[256];
     gap[0] = gap[sizeof gap - 1] = 0;
     task(0);
-    for (std::thread& t : threads) t.join();
+}
+
+// Detached threads that wait for batches. Never destroyed: its threads wait on
+// its condition variables until the process ends.
+class WorkerPool {
+  public:
+    // task(0) on the caller; task(1 .. count-1) for the pool threads that wake
+    // before task(0) returns. False, running nothing, when another caller's
+    // batch holds the pool.
+    bool try_run(int count, const std::function<void(int)>& task) {
+        std::unique_lock<std::mutex> turn(turn_, std::try_to_lock);
+        if (!turn.owns_lock()) return false;
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            try {
+                // A thread started here counts batches from the last one, so it takes part in this one.
+                for (; started_ < count - 1; ++started_) std::thread(&WorkerPool::serve, this, batch_).detach();
+            } catch (const std::system_error&) {
+                // Out of threads: fewer take part.
+            }
+            task_ = &task;
+            count_ = count;
+            next_ = 1;
+            open_ = true;
+            ++batch_;
+        }
+        wake_.notify_all();
+        run_below_gap(task);
+        std::unique_lock<std::mutex> lock(mutex_);
+        open_ = false;  // a thread that wakes from now on takes nothing
+        done_.wait(lock, [&] { return running_ == 0; });
+        task_ = nullptr;
+        return true;
+    }
+
+  private:
+    void serve(uint64_t seen) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        for (;;) {
+            wake_.wait(lock, [&] { return batch_ != seen; });
+            seen = batch_;
+            if (!open_ || next_ >= count_) continue;
+            const int k = next_++;
+            const std::function<void(int)>* task = task_;
+            ++running_;
+            lock.unlock();
+            (*task)(k);
+            lock.lock();
+            if (--running_ == 0) done_.notify_one();
+        }
+    }
+
+    std::mutex turn_;   // held by the caller whose batch the pool runs
+    std::mutex mutex_;  // guards what follows
+    std::condition_variable wake_, done_;
+    int started_ = 0;
+    uint64_t batch_ = 0;
+    const std::function<void(int)>* task_ = nullptr;
+    int count_ = 0, next_ = 0, running_ = 0;
+    bool open_ = false;  // whether threads may still take a task of this batch
+};
+
+std::atomic<WorkerPool*> the_pool{nullptr};
+
+WorkerPool& pool() {
+    WorkerPool* p = the_pool.load(std::memory_order_acquire);
+    if (p) return *p;
+#ifndef _WIN32
+    // fork() copies the pool but none of its threads: the child starts a pool
+    // of its own (the parent's, perhaps with a mutex held, is left alone).
+    static std::once_flag atfork_once;
+    std::call_once(atfork_once, [] {
+        pthread_atfork(nullptr, nullptr, [] { the_pool.store(nullptr, std::memory_order_release); });
+    });
+#endif
+    WorkerPool* fresh = new WorkerPool;
+    if (the_pool.compare_exchange_strong(p, fresh, std::memory_order_acq_rel)) return *fresh;
+    delete fresh;  // another thread installed one first
+    return *p;
+}
+
+}  // namespace
+
+void run_on_workers(int count, const std::function<void(int)>& task) {
+    if (count > 1 && pool().try_run(count, task)) return;
+    run_below_gap(task);
 }
 
 }  // namespace ffmip

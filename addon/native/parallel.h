@@ -15,21 +15,25 @@ namespace ffmip {
 // Threads `threads` asks for: itself where positive, else one per core.
 int worker_count(int threads);
 
-// Runs task(k) for k in [0, count) at once: task(0) on the calling thread,
-// the others on threads started for the call (threads started once and kept
-// asleep between batches were no faster on the development VM, where waking
-// a sleeping core costs about what starting a thread does). task must not
-// throw. Where no more threads can be started, fewer tasks run: parallel_for's
-// workers share all the chunks, so fewer of them still finish the range.
+// Runs task(0) on the calling thread, and task(1) .. task(count - 1) on the
+// threads of a process-wide pool that wake before task(0) returns; a task no
+// thread takes by then is not run, so the caller never waits for a thread that
+// has yet to wake (on the development VM that took up to about 0.1 ms).
+// Returns when every task taken has returned. task must not throw. Where
+// another caller's batch holds the pool, or no thread can be started, fewer
+// tasks run: parallel_for's workers share all the chunks, so task(0) alone
+// still finishes the range. A child process after fork() gets a pool of its own.
 void run_on_workers(int count, const std::function<void(int)>& task);
 
-// Runs body(begin, end) over [0, n) in chunks of `chunk`, with `threads`
-// workers (0: one per core); on the calling thread where one worker is all
-// there is. The first exception a body throws stops the others early and is
-// rethrown here.
+// Runs body(begin, end) over [0, n) in chunks of at most `chunk`, with
+// `threads` workers (0: one per core); on the calling thread where the range
+// is one chunk. The first exception a body throws stops the others early and
+// is rethrown here.
 //  * Each worker walks its own contiguous share of the chunks, so the items
 //    (pixels) one core works on lie side by side, as do the texels they read;
-//    a worker done with its share takes chunks from the others' shares.
+//    a worker done with its share takes chunks from the others' shares. Small
+//    ranges get smaller chunks (16 a worker at least), so the caller can take
+//    the work of a thread that is slow to wake.
 //  * The caller works too, below a gap of unused stack (run_on_workers). What
 //    the workers share (the body and what it refers to) lives on the caller's
 //    stack, just above the frames where it writes its per-pixel state: without
@@ -38,12 +42,13 @@ void run_on_workers(int count, const std::function<void(int)>& task);
 //    time, varying from run to run with the stack's address.
 template <class Body>
 void parallel_for(int64_t n, int64_t chunk, int threads, Body&& body) {
-    const int64_t chunks = (n + chunk - 1) / chunk;
-    const int workers = static_cast<int>(std::min<int64_t>(worker_count(threads), chunks));
+    const int workers = static_cast<int>(std::min<int64_t>(worker_count(threads), (n + chunk - 1) / chunk));
     if (workers <= 1) {
         for (int64_t begin = 0; begin < n; begin += chunk) body(begin, std::min(n, begin + chunk));
         return;
     }
+    chunk = std::clamp<int64_t>(n / (16 * workers), 1, chunk);
+    const int64_t chunks = (n + chunk - 1) / chunk;
     struct alignas(64) Share {  // a cache line each: workers count on their own
         std::atomic<int64_t> next;
         int64_t end;

@@ -182,7 +182,7 @@ def test_thread_count_is_bit_identical(mode):
     q[::997] = np.nan  # invalid pixels sprinkled through the chunks
     for kw in _opts(mode)[:3]:
         r1 = ffmip.filter(mip, q, mode=mode, threads=1, **kw)
-        # 300 quads: fewer chunks than some of the thread counts
+        # 300 quads: a batch small enough that most modes take fewer workers
         for t, n in ((2, len(q)), (0, len(q)), (3, len(q)), (3, 300)):
             rt = ffmip.filter(mip, q[:n], mode=mode, threads=t, **kw)
             for f in ("colors", "level", "texels", "path"):

@@ -1,0 +1,68 @@
+"""The worker pool behind threads > 1: batches from several Python threads at
+once, and a child process after fork(), get the same bits as one thread."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+import ffmip
+
+from helpers import mixed_quads, random_texture, same_bits
+
+
+def _batch():
+    mip = ffmip.MipMap(random_texture(64, 48, 4, seed=5))
+    return mip, mixed_quads(12_000, 48, 64, seed=6)
+
+
+def test_concurrent_callers_get_the_single_thread_result():
+    """Batches overlap in time: one holds the pool, the others run on their own thread."""
+    mip, q = _batch()
+    expected = ffmip.filter(mip, q, "ffm", threads=1).colors
+    results, errors = [], []
+
+    def call():
+        try:
+            for _ in range(5):
+                results.append(ffmip.filter(mip, q, "ffm", threads=2).colors)
+        except Exception as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    callers = [threading.Thread(target=call) for _ in range(4)]
+    for t in callers:
+        t.start()
+    for t in callers:
+        t.join(timeout=120)
+    assert not errors and len(results) == 20
+    assert all(same_bits(expected, r) for r in results)
+
+
+CHILD = r"""
+import os, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np, ffmip
+from helpers import mixed_quads, random_texture, same_bits
+mip = ffmip.MipMap(random_texture(64, 48, 4, seed=5))
+q = mixed_quads(12_000, 48, 64, seed=6)
+expected = ffmip.filter(mip, q, "ffm", threads=1).colors
+assert same_bits(expected, ffmip.filter(mip, q, "ffm", threads=2).colors)  # the pool now has a thread
+pid = os.fork()
+if pid == 0:  # the child: no pool threads came along; it must start its own, not wait for them
+    ok = same_bits(expected, ffmip.filter(mip, q, "ffm", threads=2).colors)
+    os._exit(0 if ok else 3)
+_, status = os.waitpid(pid, 0)
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork() on this platform")
+def test_a_forked_child_filters_with_threads():
+    helpers = os.path.dirname(__file__)
+    run = subprocess.run([sys.executable, "-c", CHILD, helpers], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
