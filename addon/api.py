@@ -198,8 +198,9 @@ def filter(
         mode: one of :data:`MODES`.
         M: FFM texels per window: 8, 16, 32 or 64 (ffm, ffm_adaptive, ffm_exact).
         snapping: FFM corner snapping, "midpoint" (MS) or "integer" (I).
-        threads: worker threads, 0 = all cores. Results are bit-identical for
-            any count.
+        threads: worker threads at most, 0 = all cores; a small batch takes
+            fewer (each gets at least about 0.1 ms of work). Results are
+            bit-identical for any count.
         weights: FFM table weights, "byte" (the paper's 0..255) or "float".
         isotropy_limit: ffm_adaptive sends a footprint to trilinear when
             trilinear's square (q^2, q the longer derivative in texels) is at

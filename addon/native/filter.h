@@ -85,7 +85,8 @@ struct FilterOptions {
     int fa_max_probes = 16;
     // supersample: n for n x n samples.
     int supersample = 8;
-    // worker threads; 0 = all hardware threads.
+    // worker threads at most; 0 = all hardware threads. A small batch takes
+    // fewer (filter.cpp's pixels_per_worker).
     int threads = 0;
 };
 
