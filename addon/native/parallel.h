@@ -32,8 +32,8 @@ void run_on_workers(int count, const std::function<void(int)>& task);
 //  * Each worker walks its own contiguous share of the chunks, so the items
 //    (pixels) one core works on lie side by side, as do the texels they read;
 //    a worker done with its share takes chunks from the others' shares. Small
-//    ranges get smaller chunks (16 a worker at least), so the caller can take
-//    the work of a thread that is slow to wake.
+//    ranges get smaller chunks (at least 16 a worker), so the caller can take
+//    over the work of a thread that is slow to wake.
 //  * The caller works too, below a gap of unused stack (run_on_workers). What
 //    the workers share (the body and what it refers to) lives on the caller's
 //    stack, just above the frames where it writes its per-pixel state: without
