@@ -10,6 +10,7 @@
 #include <climits>
 #include <cstdint>
 #include <cmath>
+#include <optional>
 
 #include "coverage.h"
 #include "sampling.h"
@@ -221,33 +222,52 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
 
 namespace {
 
+// The mean of the w x h texels of level l whose lower-left is (x0, y0),
+// weighted by weight(x, y) (window coordinates) over the positive weights and
+// anchored at the first of them, so that a constant region comes back
+// exactly. The anchor is found before the sum starts: a mean set up inside the
+// loop kept its sums in scalar registers, stored one by one and read back as a
+// vector at the end (a stall). The texels are read in place inside the level,
+// else with the wrap rules; one loop, compiled for each. False, leaving color
+// as it is, where no weight is positive; counts the positive ones into
+// *covered unless that is null (FFM counts its whole window instead, and a
+// count it does not need cost its loop about 20 instructions a pixel).
+template <class Weight>
+bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&& weight, Color4& color,
+                 int32_t* covered = nullptr) {
+    int first = 0;
+    while (first < w * h && !(weight(first % w, first / w) > 0)) ++first;
+    if (first == w * h) return false;
+    auto weigh = [&](auto&& texel) {
+        WeightedMean mean(texel(first % w, first / w));
+        for (int y = first / w; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const float c = weight(x, y);
+                if (!(c > 0)) continue;
+                mean.add(texel(x, y), c);
+                if (covered) ++*covered;
+            }
+        return mean.mean();
+    };
+    const Level& lv = mip.level(l);
+    if (x0 >= 0 && y0 >= 0 && x0 + w <= lv.width && y0 + h <= lv.height) {
+        const Color4* base = &lv.at(x0, y0);
+        const int stride = lv.width;
+        color = weigh([&](int x, int y) -> const Color4& { return base[y * stride + x]; });
+    } else {
+        color = weigh([&](int x, int y) { return mip.texel(l, x0 + x, y0 + y); });
+    }
+    return true;
+}
+
 // The window filtered with eq 13's weights W1 + W2 (M each; a triangle with
 // no area has the zero vector); false where no weight is positive.
 template <class W>
 bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M, Color4& color) {
     float w[64];
     for (int t = 0; t < M; ++t) w[t] = static_cast<float>(w1[t] + w2[t]);
-    int first = 0;
-    while (first < M && !(w[first] > 0)) ++first;
-    if (first == M) return false;
-    // The window's texels are read in place inside the level, else with the
-    // wrap rules; one loop, compiled for each.
-    auto weigh = [&](auto&& texel) {
-        WeightedMean mean(texel(first % p.a, first / p.a));
-        for (int y = 0, t = 0; y < p.b; ++y)
-            for (int x = 0; x < p.a; ++x, ++t)
-                if (w[t] > 0) mean.add(texel(x, y), w[t]);
-        return mean.mean();
-    };
-    const Level& lv = mip.level(p.level);
-    if (p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height) {
-        const Color4* base = &lv.at(p.x0, p.y0);
-        const int stride = lv.width;
-        color = weigh([&](int x, int y) -> const Color4& { return base[y * stride + x]; });
-    } else {
-        color = weigh([&](int x, int y) { return mip.texel(p.level, p.x0 + x, p.y0 + y); });
-    }
-    return true;
+    auto weight = [&](int x, int y) { return w[y * p.a + x]; };
+    return window_mean(mip, p.level, p.x0, p.y0, p.a, p.b, weight, color);
 }
 
 // The box over the texels the snapped corners span (Collapsed::Box).
@@ -277,13 +297,10 @@ struct Midline {
         const Vec2 m12 = (p[1] + p[2]) * 0.5, m30 = (p[3] + p[0]) * 0.5;
         const Vec2 d1 = m23 - m01, d2 = m30 - m12;
         const double len1 = dot(d1, d1), len2 = dot(d2, d2);
-        auto before = [](Vec2 u, Vec2 v) { return u.x != v.x ? u.x < v.x : u.y < v.y; };
-        auto sorted = [&](Vec2& u, Vec2& v) { if (before(v, u)) std::swap(u, v); };
         Vec2 from1 = m01, to1 = m23, from2 = m12, to2 = m30;
-        sorted(from1, to1), sorted(from2, to2);
+        sort_ends(from1, to1), sort_ends(from2, to2);
         // On equal lengths the bimedian whose sorted end points come first.
-        const bool first = len1 != len2 ? len1 > len2
-                                        : (from1 == from2 ? before(to1, to2) : before(from1, from2));
+        const bool first = len1 != len2 ? len1 > len2 : segment_less(from1, to1, from2, to2);
         from = first ? from1 : from2, to = first ? to1 : to2;
         const Vec2 d = to - from;
         length2 = dot(d, d);
@@ -339,9 +356,11 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, Path path) {
 }  // namespace
 
 Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
+    // Built where a footprint is tested for thinness, else only if it collapses.
+    std::optional<Midline> midline;
     if (opt_.midline_width > 0) {
-        const Midline m(at_level(q0, p.level));
-        if (m.thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, m, Path::FFMMidline);
+        midline.emplace(at_level(q0, p.level));
+        if (midline->thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, *midline, Path::FFMMidline);
     }
     int tri[2][3];
     const bool has_area = split(p, tri);
@@ -352,17 +371,13 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     if (has_area) {
         const WeightTable& t = table(p.shape);
         auto corners = [&](int k, int c) { return p.pos[tri[k][c]]; };
-        bool filtered;
-        if (opt_.byte_weights) {
-            const uint8_t* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.byte_weights);
-            const uint8_t* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.byte_weights);
-            filtered = filter_window(mip_, p, w1, w2, opt_.M, r.color);
-        } else {
-            const float* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), t.weights);
-            const float* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), t.weights);
-            filtered = filter_window(mip_, p, w1, w2, opt_.M, r.color);
-        }
-        if (filtered) return r;
+        // The same filter over byte or float weights.
+        auto filter_with = [&](const auto& weights) {
+            const auto* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), weights);
+            const auto* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), weights);
+            return filter_window(mip_, p, w1, w2, opt_.M, r.color);
+        };
+        if (opt_.byte_weights ? filter_with(t.byte_weights) : filter_with(t.weights)) return r;
     }
     // Snapping took all the area (or, with byte weights, rounded it away).
     if (opt_.collapsed == Collapsed::Box) {
@@ -370,7 +385,8 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
         r.path = Path::FFMCollapsed;
         return r;
     }
-    return midline_mean(mip_, p.level, Midline(at_level(q0, p.level)), Path::FFMCollapsed);
+    if (!midline) midline.emplace(at_level(q0, p.level));
+    return midline_mean(mip_, p.level, *midline, Path::FFMCollapsed);
 }
 
 namespace {
@@ -422,14 +438,8 @@ Sample FFMFilter::adaptive(const Footprint& fp) {
         const Vec2 m12 = (p[1] + p[2]) * 0.5, m03 = (p[0] + p[3]) * 0.5;
         // On equal lengths (mirror-image derivatives) the cut whose sorted
         // midpoint pair comes first (x, then y), so labels do not decide.
-        auto before = [](Vec2 u, Vec2 v) { return u.x != v.x ? u.x < v.x : u.y < v.y; };
-        auto pair_before = [&](Vec2 a1, Vec2 a2, Vec2 b1, Vec2 b2) {
-            if (before(a2, a1)) std::swap(a1, a2);
-            if (before(b2, b1)) std::swap(b1, b2);
-            return a1 == b1 ? before(a2, b2) : before(a1, b1);
-        };
         Quad h[2];
-        if (la != lb ? la > lb : !pair_before(m12, m03, m01, m32)) {
+        if (la != lb ? la > lb : !segment_less(m12, m03, m01, m32)) {
             h[0] = {{p[0], m01, m32, p[3]}};
             h[1] = {{m01, p[1], p[2], m32}};
         } else {
@@ -482,29 +492,8 @@ Sample FFMFilter::exact(const Footprint& fp) {
     Sample r;
     r.level = static_cast<float>(level);
     r.path = Path::FFMExact;
-    // Inside the level the cells' texels are read in place; else with the wrap rules.
-    const Level& lv = mip_.level(level);
-    const bool inside = x0 >= 0 && y0 >= 0 && x0 + w <= lv.width && y0 + h <= lv.height;
-    auto texel = [&](int x, int y) { return inside ? lv.at(x0 + x, y0 + y) : mip_.texel(level, x0 + x, y0 + y); };
-    auto weight = [&](int x, int y) { return static_cast<float>(grid.coverage(x, y)); };
-    // The first covered cell anchors the mean, found before the sum starts: a
-    // mean set up inside the loop kept its sums in scalar registers, stored
-    // one by one and read back as a vector at the end (a stall).
-    int first = 0;
-    while (first < w * h && !(weight(first % w, first / w) > 0)) ++first;
-    if (first == w * h) {
-        r.color = mip_.texel(level, x0, y0);
-        return r;
-    }
-    WeightedMean mean(texel(first % w, first / w));
-    for (int y = first / w; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const float c = weight(x, y);
-            if (!(c > 0)) continue;
-            mean.add(texel(x, y), c);
-            ++r.texels;
-        }
-    r.color = mean.mean();
+    auto coverage = [&](int x, int y) { return static_cast<float>(grid.coverage(x, y)); };
+    if (!window_mean(mip_, level, x0, y0, w, h, coverage, r.color, &r.texels)) r.color = mip_.texel(level, x0, y0);
     return r;
 }
 

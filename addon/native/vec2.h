@@ -27,6 +27,19 @@ inline double cross(Vec2 a, Vec2 b) { return a.x * b.y - a.y * b.x; }
 inline double length(Vec2 a) { return std::sqrt(dot(a, a)); }
 inline Vec2 lerp(Vec2 a, Vec2 b, double t) { return a + (b - a) * t; }
 
+// Lexicographic order of points (x, then y): what choices that must not depend
+// on corner labels sort by.
+inline bool lex_less(Vec2 a, Vec2 b) { return a.x != b.x ? a.x < b.x : a.y < b.y; }
+// The segment a-b with its ends in that order.
+inline void sort_ends(Vec2& a, Vec2& b) {
+    if (lex_less(b, a)) std::swap(a, b);
+}
+// Lexicographic order of segments a1-a2 and b1-b2, by their sorted ends.
+inline bool segment_less(Vec2 a1, Vec2 a2, Vec2 b1, Vec2 b2) {
+    sort_ends(a1, a2), sort_ends(b1, b2);
+    return a1 == b1 ? lex_less(a2, b2) : lex_less(a1, b1);
+}
+
 struct Box {
     double lo_x, lo_y, hi_x, hi_y;
     double extent() const { return std::max(hi_x - lo_x, hi_y - lo_y); }  // longer side
@@ -58,18 +71,17 @@ struct Quad {
 // sequence is lexicographically smallest (x, then y). Any labelling of a quad
 // gives the same result, so a computation on it is bit-identical for all.
 inline Quad canonical(const Quad& q) {
-    auto less = [](Vec2 a, Vec2 b) { return a.x != b.x ? a.x < b.x : a.y < b.y; };
     auto corner = [&](int start, int dir, int k) { return q.p[(start + dir * k + 8) % 4]; };
     int best_start = 0, best_dir = 1;
     for (int start = 0; start < 4; ++start)
         for (int dir = -1; dir <= 1; dir += 2)
             for (int k = 0; k < 4; ++k) {
                 const Vec2 c = corner(start, dir, k), b = corner(best_start, best_dir, k);
-                if (less(c, b)) {
+                if (lex_less(c, b)) {
                     best_start = start, best_dir = dir;
                     break;
                 }
-                if (less(b, c)) break;
+                if (lex_less(b, c)) break;
             }
     Quad r;
     for (int k = 0; k < 4; ++k) r.p[k] = corner(best_start, best_dir, k);
