@@ -38,6 +38,12 @@ int64_t pixels_per_worker(Mode mode) {
     return 1024;
 }
 
+// Workers for a batch of n pixels in `mode`: `threads` at most (0: one per
+// core), one per pixels_per_worker(mode).
+int batch_threads(int64_t n, Mode mode, int threads) {
+    return static_cast<int>(std::clamp<int64_t>(n / pixels_per_worker(mode), 1, worker_count(threads)));
+}
+
 // Pixels ahead whose corners the batch loop asks the memory system for.
 constexpr int64_t kPrefetchAhead = 16;
 
@@ -90,8 +96,7 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
                              opt.mode == Mode::Reference || opt.mode == Mode::Supersample;
     if (!level0_only) mip.build_pyramid();
     FFMFilter ffm(mip, opt);
-    const int threads = static_cast<int>(
-        std::clamp<int64_t>(n / pixels_per_worker(opt.mode), 1, worker_count(opt.threads)));
+    const int threads = batch_threads(n, opt.mode, opt.threads);
     auto run = [&](auto&& sample) { run_batch(mip, quads, n, threads, out, sample); };
     switch (opt.mode) {
         case Mode::Nearest: return run([&](const Footprint& fp) { return sample_nearest(mip, fp); });
@@ -114,7 +119,8 @@ void paper_premise_batch(const MipMap& mip, const double* quads, int64_t n, int 
     opt.M = M;
     opt.snapping = snapping;
     FFMFilter ffm(mip, opt);
-    parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
+    // The FFM plan per pixel: FFM's share of work per worker.
+    parallel_for(n, kChunk, batch_threads(n, Mode::FFM, threads), [&](int64_t begin, int64_t end) {
         for (int64_t k = begin; k < end; ++k) {
             Footprint fp;
             result[k] = make_footprint(mip, quads + 8 * k, fp) ? ffm.paper_premise(fp) : 2;
