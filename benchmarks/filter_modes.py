@@ -131,32 +131,32 @@ def print_table(title, rows, pixels, minified, copy):
             print(f"- {r['config']}: " + ", ".join(f"{k} {v:.1%}" for k, v in sorted(r["paths"].items())))
 
 
+def measured(results, tex, fset, cfg, key):
+    """One measurement (key of a row of measure()) of config cfg on texture tex, set fset."""
+    return next(r[key] for r in results[tex][fset]["rows"] if r["config"] == cfg)
+
+
 def summary(results):
     """One line per texture and set: RMSE and time as ratios to trilinear."""
-    def get(tex, fset, cfg, key):
-        return next(r[key] for r in results[tex][fset]["rows"] if r["config"] == cfg)
-
     print("\n### Summary (RMSE on minified pixels and time, as ratios to trilinear in the same run)\n")
     print("| texture | set | M=8 | M=16 | M=16 box | M=16 midline<1 | M=32 | FA | ffm_exact M=16 | ffm M=16 time "
           "| midline<1 time | ffm_exact time | trilinear Mpx/s (1 thread) | trilinear 2-thread speed-up |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for tex in results:
         for fset in results[tex]:
-            rmse_ratios = [get(tex, fset, c, "rmse_ratio") for c in
+            rmse_ratios = [measured(results, tex, fset, c, "rmse_ratio") for c in
                            ("ffm M=8", "ffm M=16", "ffm M=16 box", "ffm M=16 midline<1", "ffm M=32",
                             "footprint_assembly", "ffm_exact M=16")]
-            times = [get(tex, fset, c, "time_ratio") for c in ("ffm M=16", "ffm M=16 midline<1", "ffm_exact M=16")]
-            mpx = 1e3 / get(tex, fset, "trilinear", "ns_1")
-            sp = get(tex, fset, "trilinear", "thread_speedup")
+            times = [measured(results, tex, fset, c, "time_ratio")
+                     for c in ("ffm M=16", "ffm M=16 midline<1", "ffm_exact M=16")]
+            mpx = 1e3 / measured(results, tex, fset, "trilinear", "ns_1")
+            sp = measured(results, tex, fset, "trilinear", "thread_speedup")
             cells = [f"{v:.2f}" for v in rmse_ratios + times] + [f"{mpx:.1f}", f"{sp:.2f}"]
             print(f"| {tex} | {fset} | " + " | ".join(cells) + " |")
 
 
 def claims(results):
     """Paper claims and project targets against the measurements."""
-    def get(tex, fset, cfg, key):
-        return next(r[key] for r in results[tex][fset]["rows"] if r["config"] == cfg)
-
     lines = ["\n### Claims and targets (RMSE on minified pixels, ratios to trilinear in the same run)\n"]
     lines.append("| claim or target | texture | set | measured | holds |")
     lines.append("|---|---|---|---:|---|")
@@ -166,23 +166,23 @@ def claims(results):
 
     for tex in results:
         for fset in results[tex]:
-            tri = get(tex, fset, "trilinear", "rmse")
-            fa = get(tex, fset, "footprint_assembly", "rmse")
-            r8, r16, r32 = (get(tex, fset, f"ffm M={m}", "rmse") for m in (8, 16, 32))
-            ex16 = get(tex, fset, "ffm_exact M=16", "rmse")
+            tri = measured(results, tex, fset, "trilinear", "rmse")
+            fa = measured(results, tex, fset, "footprint_assembly", "rmse")
+            r8, r16, r32 = (measured(results, tex, fset, f"ffm M={m}", "rmse") for m in (8, 16, 32))
+            ex16 = measured(results, tex, fset, "ffm_exact M=16", "rmse")
             row("paper: M=8 sharper than trilinear (RMSE ratio < 1)", tex, fset, r8 / tri, r8 < tri)
             row("paper: M=16 better than trilinear", tex, fset, r16 / tri, r16 < tri)
             row("paper: M=32 equal to footprint assembly (ratio to FA <= 1.1)", tex, fset, r32 / fa, r32 <= 1.1 * fa)
             row("target: ffm M=16 <= 0.75x trilinear", tex, fset, r16 / tri, r16 <= 0.75 * tri)
             row("target: ffm M=32 <= 0.55x trilinear", tex, fset, r32 / tri, r32 <= 0.55 * tri)
             row("target: ffm_exact M=16 <= 0.35x trilinear", tex, fset, ex16 / tri, ex16 <= 0.35 * tri)
-            t_ex = get(tex, fset, "ffm_exact M=16", "time_ratio")
+            t_ex = measured(results, tex, fset, "ffm_exact M=16", "time_ratio")
             row("target: ffm_exact M=16 cost <= 3x trilinear", tex, fset, t_ex, t_ex <= 3)
-            t16 = get(tex, fset, "ffm M=16", "time_ratio")
+            t16 = measured(results, tex, fset, "ffm M=16", "time_ratio")
             row("target: ffm M=16 cost <= 1.5x trilinear", tex, fset, t16, t16 <= 1.5)
-            ns = get(tex, fset, "trilinear", "ns_1")
+            ns = measured(results, tex, fset, "trilinear", "ns_1")
             row("target: trilinear >= 25 Mpixel/s on 1 thread (Mpx/s)", tex, fset, 1e3 / ns, 1e3 / ns >= 25)
-            sp = get(tex, fset, "trilinear", "thread_speedup")
+            sp = measured(results, tex, fset, "trilinear", "thread_speedup")
             if (os.cpu_count() or 1) >= 2:
                 row("target: 2 threads >= 1.8x one (trilinear speed-up)", tex, fset, sp, sp >= 1.8)
     print("\n".join(lines))
