@@ -4,19 +4,32 @@
 
 namespace ffmip {
 
-struct Color4 {
-    float v[4] = {0.f, 0.f, 0.f, 0.f};
+#if defined(__GNUC__) || defined(__clang__)
+// The four channels as one vector (GCC and Clang vector extensions): lane-wise
+// arithmetic is one SSE/NEON instruction, and a Color4 returned from a call
+// comes back in one register. As a plain array the SysV ABI returns it in two,
+// which the caller stored and read back as one 16-byte load: a failed store
+// forwarding, a dozen cycles, on every bilinear lookup that was not inlined.
+typedef float Lanes4 __attribute__((vector_size(16)));
+#else
+// Other compilers: the same lane-wise operations on an array.
+struct Lanes4 {
+    float x[4];
+    float& operator[](int c) { return x[c]; }
+    float operator[](int c) const { return x[c]; }
+    Lanes4 operator+(const Lanes4& o) const { return {{x[0] + o.x[0], x[1] + o.x[1], x[2] + o.x[2], x[3] + o.x[3]}}; }
+    Lanes4 operator-(const Lanes4& o) const { return {{x[0] - o.x[0], x[1] - o.x[1], x[2] - o.x[2], x[3] - o.x[3]}}; }
+    Lanes4 operator*(float s) const { return {{x[0] * s, x[1] * s, x[2] * s, x[3] * s}}; }
+};
+#endif
 
-    Color4 operator+(const Color4& o) const {
-        return {{v[0] + o.v[0], v[1] + o.v[1], v[2] + o.v[2], v[3] + o.v[3]}};
-    }
-    Color4 operator-(const Color4& o) const {
-        return {{v[0] - o.v[0], v[1] - o.v[1], v[2] - o.v[2], v[3] - o.v[3]}};
-    }
-    Color4 operator*(float s) const { return {{v[0] * s, v[1] * s, v[2] * s, v[3] * s}}; }
-    void add_scaled(const Color4& o, float s) {
-        for (int c = 0; c < 4; ++c) v[c] += o.v[c] * s;
-    }
+struct Color4 {
+    Lanes4 v = {0.f, 0.f, 0.f, 0.f};
+
+    Color4 operator+(const Color4& o) const { return {v + o.v}; }
+    Color4 operator-(const Color4& o) const { return {v - o.v}; }
+    Color4 operator*(float s) const { return {v * s}; }
+    void add_scaled(const Color4& o, float s) { v = v + o.v * s; }
 };
 
 // a + (b - a) t: exact when a == b, so constant textures stay exactly constant.

@@ -76,7 +76,7 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
             const Sample s = make_footprint(mip, quads + 8 * k, fp) ? sample(fp) : Sample{};
             float* color = out.colors + k * C;
             if (C == 4) {
-                std::memcpy(color, s.color.v, sizeof s.color.v);  // one 16-byte store
+                std::memcpy(color, &s.color.v, sizeof s.color.v);  // one 16-byte store
             } else {
                 for (int c = 0; c < C; ++c) color[c] = s.color.v[c];
             }
