@@ -60,8 +60,12 @@ inline void prefetch(const void* address) {
 template <class SampleFn>
 void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
                SampleFn&& sample) {
-    const int C = mip.channels();
     parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
+        // Locals, not references: the byte store to path may alias anything
+        // in memory, which made every pixel reload the channel count and the
+        // output pointers.
+        const int C = mip.channels();
+        const FilterOutput o = out;
         for (int64_t k = begin; k < end; ++k) {
             // The corners stream in at 64 bytes a pixel, and the hardware's own
             // prefetching did not keep up: on the grazing plane (18.7 MB of
@@ -74,15 +78,15 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
             // them with: a stall of a dozen cycles a pixel). Sample{}: Invalid,
             // colour 0, level 0, no texels.
             const Sample s = make_footprint(mip, quads + 8 * k, fp) ? sample(fp) : Sample{};
-            float* color = out.colors + k * C;
+            float* color = o.colors + k * C;
             if (C == 4) {
                 std::memcpy(color, &s.color.v, sizeof s.color.v);  // one 16-byte store
             } else {
                 for (int c = 0; c < C; ++c) color[c] = s.color.v[c];
             }
-            out.level[k] = s.level;
-            out.texels[k] = s.texels;
-            out.path[k] = static_cast<uint8_t>(s.path);
+            o.level[k] = s.level;
+            o.texels[k] = s.texels;
+            o.path[k] = static_cast<uint8_t>(s.path);
         }
     });
 }
