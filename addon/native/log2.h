@@ -37,10 +37,12 @@ inline double log2_fast(double x) {
     const uint64_t m_bits = bits - (static_cast<uint64_t>(static_cast<int64_t>(e)) << 52);
     double m;
     std::memcpy(&m, &m_bits, sizeof m);
-    const double s = (m - 1.0) / (m + 1.0), s2 = s * s;
+    const double s = (m - 1.0) / (m + 1.0), s2 = s * s, s4 = s2 * s2, s8 = s4 * s4;
     constexpr double k = 2.8853900817779268;  // 2 / ln 2
-    const double series =
-        1.0 + s2 * (1.0 / 3 + s2 * (1.0 / 5 + s2 * (1.0 / 7 + s2 * (1.0 / 9 + s2 * (1.0 / 11)))));
+    // In pairs (Estrin's scheme): a chain of three multiplies deep, not five
+    // multiply-adds; the level it feeds is what every texel address waits on.
+    const double series = ((1.0 + s2 * (1.0 / 3)) + s4 * (1.0 / 5 + s2 * (1.0 / 7))) +
+                          s8 * (1.0 / 9 + s2 * (1.0 / 11));
     return e + k * s * series;
 }
 
