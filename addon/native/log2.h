@@ -23,9 +23,9 @@ inline int ceil_log2(double x) {
 
 // log2 x for finite, normal x > 0, within 1e-10 of std::log2 (a MIP level's
 // fraction only blends two levels, so this is far below anything visible).
-// x = 2^e m with m in [sqrt(1/2), sqrt(2)); log2 m = 2 atanh(s) / ln 2 with
-// s = (m - 1) / (m + 1), |s| < 0.172, by its odd series to s^11. Exact at
-// powers of two, where m = 1 and s = 0.
+// x = 2^e m with m in [sqrt(1/2), sqrt(2)), and log2 m = t P(t) with t = m - 1
+// by a polynomial P of degree 11 (tests/unit/test_log2.py fits it, prints
+// the coefficients and checks the bound). Exact at powers of two, where t = 0.
 inline double log2_fast(double x) {
     uint64_t bits;
     std::memcpy(&bits, &x, sizeof bits);
@@ -37,13 +37,18 @@ inline double log2_fast(double x) {
     const uint64_t m_bits = bits - (static_cast<uint64_t>(static_cast<int64_t>(e)) << 52);
     double m;
     std::memcpy(&m, &m_bits, sizeof m);
-    const double s = (m - 1.0) / (m + 1.0), s2 = s * s, s4 = s2 * s2, s8 = s4 * s4;
-    constexpr double k = 2.8853900817779268;  // 2 / ln 2
-    // In pairs (Estrin's scheme): a chain of three multiplies deep, not five
-    // multiply-adds; the level it feeds is what every texel address waits on.
-    const double series = ((1.0 + s2 * (1.0 / 3)) + s4 * (1.0 / 5 + s2 * (1.0 / 7))) +
-                          s8 * (1.0 / 9 + s2 * (1.0 / 11));
-    return e + k * s * series;
+    // t = m - 1 is exact. P in pairs of terms (Estrin's scheme): no division
+    // and a chain four multiply-adds deep, because the level this feeds is
+    // what every texel address of trilinear waits on (the series of atanh in
+    // s = (m - 1) / (m + 1) that this replaced was measurably slower).
+    const double t = m - 1.0, t2 = t * t, t4 = t2 * t2, t8 = t4 * t4;
+    constexpr double c[12] = {1.4426950409375956, -0.7213475252297142, 0.48089832160240414, -0.3606727982121336,
+                              0.2885405721722444, -0.24050423412481892, 0.2060983565732557, -0.1790474297777736,
+                              0.15897562509339902, -0.156957140733813, 0.15497144076788297, -0.08651841221976067};
+    const double p03 = (c[0] + c[1] * t) + (c[2] + c[3] * t) * t2;
+    const double p47 = (c[4] + c[5] * t) + (c[6] + c[7] * t) * t2;
+    const double p811 = (c[8] + c[9] * t) + (c[10] + c[11] * t) * t2;
+    return e + t * ((p03 + p47 * t4) + p811 * t8);
 }
 
 }  // namespace ffmip
