@@ -2,6 +2,7 @@
 // between batches.
 #include "parallel.h"
 
+#include <chrono>
 #include <condition_variable>
 #include <system_error>
 #include <thread>
@@ -61,6 +62,18 @@ class WorkerPool {
         run_below_gap(task);
         std::unique_lock<std::mutex> lock(mutex_);
         open_ = false;  // a thread that wakes from now on takes nothing
+        if (running_ > 0) {
+            // The others are on their last chunks. Waiting for them on the
+            // condition variable let this thread's core go idle, and waking
+            // it again took longer than those chunks did on the development
+            // VM. A chunk slower than the spin's bound gets the condition
+            // variable.
+            lock.unlock();
+            const auto give_up = std::chrono::steady_clock::now() + std::chrono::microseconds(200);
+            while (running_.load(std::memory_order_acquire) > 0 && std::chrono::steady_clock::now() < give_up) {
+            }
+            lock.lock();
+        }
         done_.wait(lock, [&] { return running_ == 0; });
         task_ = nullptr;
         return true;
@@ -89,7 +102,8 @@ class WorkerPool {
     int started_ = 0;
     uint64_t batch_ = 0;
     const std::function<void(int)>* task_ = nullptr;
-    int count_ = 0, next_ = 0, running_ = 0;
+    int count_ = 0, next_ = 0;
+    std::atomic<int> running_{0};  // read without the mutex only by the caller's spin
     bool open_ = false;  // whether threads may still take a task of this batch
 };
 
