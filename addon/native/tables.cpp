@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <stdexcept>
 #include <tuple>
 
 #include "coverage.h"
@@ -28,6 +29,7 @@ WeightTable build_table(const TableSpec& spec) {
     WeightTable t;
     t.spec = spec;
     const int n = spec.positions();
+    if (n > kMaxPositions) throw std::invalid_argument("table has more snap positions than triple_index() covers");
     t.triangles = static_cast<int64_t>(n) * (n - 1) * (n - 2) / 6;
     t.weights.assign(static_cast<size_t>(t.triangles) * spec.M, 0.f);
     std::vector<double> storage;

@@ -54,11 +54,23 @@ struct TableSpec {
     }
 };
 
-// Index of the sorted triple i < j < k in the combinatorial number system:
-// C(k, 3) + C(j, 2) + i, dense over [0, C(n, 3)).
-inline int64_t triple_index(int i, int j, int k) {
-    return static_cast<int64_t>(k) * (k - 1) * (k - 2) / 6 + static_cast<int64_t>(j) * (j - 1) / 2 + i;
-}
+// Snap positions a table may have: (a + 1)(b + 1) is at most 99 (M = 64,
+// integer snapping, 2 x 32); build_table() refuses more.
+constexpr int kMaxPositions = 128;
+
+// C(n, 2) and C(n, 3) for n < kMaxPositions, so that a lookup adds two table
+// entries instead of multiplying out and dividing by 6 per pixel.
+struct Binomials {
+    int32_t c2[kMaxPositions] = {}, c3[kMaxPositions] = {};
+    constexpr Binomials() {
+        for (int n = 0; n < kMaxPositions; ++n) c2[n] = n * (n - 1) / 2, c3[n] = n * (n - 1) * (n - 2) / 6;
+    }
+};
+inline constexpr Binomials kBinomials{};
+
+// Index of the sorted triple i < j < k (k < kMaxPositions) in the
+// combinatorial number system: C(k, 3) + C(j, 2) + i, dense over [0, C(n, 3)).
+inline int64_t triple_index(int i, int j, int k) { return kBinomials.c3[k] + kBinomials.c2[j] + i; }
 
 struct WeightTable {
     TableSpec spec;
