@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cmath>
 #include <optional>
+#include <type_traits>
 
 #include "coverage.h"
 #include "sampling.h"
@@ -230,11 +231,12 @@ namespace {
 // vector at the end (a stall). The texels are read in place inside the level,
 // else with the wrap rules; one loop, compiled for each. False, leaving color
 // as it is, where no weight is positive; counts the positive ones into
-// *covered unless that is null (FFM counts its whole window instead, and a
-// count it does not need cost its loop about 20 instructions a pixel).
+// covered. (ffm_exact's window is the quad's bounding box, mostly uncovered
+// where the quad is thin, so it skips what the quad does not cover; FFM's
+// tables weigh their whole window, see weighted_window.)
 template <class Weight>
 bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&& weight, Color4& color,
-                 int32_t* covered = nullptr) {
+                 int32_t& covered) {
     int first = 0;
     while (first < w * h && !(weight(first % w, first / w) > 0)) ++first;
     if (first == w * h) return false;
@@ -245,7 +247,7 @@ bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&
                 const float c = weight(x, y);
                 if (!(c > 0)) continue;
                 mean.add(texel(x, y), c);
-                if (covered) ++*covered;
+                ++covered;
             }
         return mean.mean();
     };
@@ -260,14 +262,72 @@ bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&
     return true;
 }
 
-// The window filtered with eq 13's weights W1 + W2 (M each; a triangle with
-// no area has the zero vector); false where no weight is positive.
+// Eq 13's weights W1 + W2 (M each; a triangle with no area has the zero
+// vector) into w, as floats; returns their sum. Byte weights sum as integers,
+// exactly, so the total is the same in any order; float weights sum in window
+// order, as the mean below adds them.
+template <class W>
+float sum_weights(const W* w1, const W* w2, int M, float* w) {
+    if constexpr (std::is_integral_v<W>) {
+        // In runs of 8 (M is a multiple of 8), which the compiler vectorises.
+        int total = 0;
+        for (int t = 0; t < M; t += 8)
+            for (int k = t; k < t + 8; ++k) {
+                const int s = w1[k] + w2[k];
+                w[k] = static_cast<float>(s);
+                total += s;
+            }
+        return static_cast<float>(total);
+    } else {
+        float total = 0.f;
+        for (int t = 0; t < M; ++t) total += (w[t] = w1[t] + w2[t]);
+        return total;
+    }
+}
+
+// The mean of an a x b window (A = a where the width is a compile-time
+// constant, else 0) under weights w (row-major, summing to total > 0),
+// anchored at texel `first`, the first whose weight is positive, as
+// WeightedMean is: a constant region comes back exactly. Every texel of the
+// window is read and weighed, zero weights included: a table's vector is zero
+// on a third of a 4 x 4 window, and the loop with a branch per texel cost
+// three times the instructions of the arithmetic. Adding 0 * d leaves a sum
+// as it was, so the result is the one the skipping loop gave.
+template <int A, class Texel>
+Color4 weighted_window(int a, int b, const float* w, int first, float total, Texel&& texel) {
+    const int width = A ? A : a;
+    const Color4 anchor = texel(first % width, first / width);
+    Lanes4 sum = {0.f, 0.f, 0.f, 0.f};
+    for (int y = first / width; y < b; ++y)
+        for (int x = 0; x < width; ++x) sum += (texel(x, y).v - anchor.v) * w[y * width + x];
+    return {anchor.v + sum * (1.0f / total)};
+}
+
+// The window filtered with eq 13's weights; false where no weight is positive.
+// Inside the level the rows are read in place, with the window's width fixed
+// at compile time for the shapes of M = 8..64; else with the wrap rules.
 template <class W>
 bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M, Color4& color) {
     float w[64];
-    for (int t = 0; t < M; ++t) w[t] = static_cast<float>(w1[t] + w2[t]);
-    auto weight = [&](int x, int y) { return w[y * p.a + x]; };
-    return window_mean(mip, p.level, p.x0, p.y0, p.a, p.b, weight, color);
+    const float total = sum_weights(w1, w2, M, w);
+    if (!(total > 0)) return false;
+    int first = 0;
+    while (!(w[first] > 0)) ++first;
+    const Level& lv = mip.level(p.level);
+    if (p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height) {
+        const Color4* base = &lv.at(p.x0, p.y0);
+        const int stride = lv.width;
+        auto texel = [&](int x, int y) -> const Color4& { return base[y * stride + x]; };
+        switch (p.a) {
+            case 2: color = weighted_window<2>(p.a, p.b, w, first, total, texel); return true;
+            case 4: color = weighted_window<4>(p.a, p.b, w, first, total, texel); return true;
+            case 8: color = weighted_window<8>(p.a, p.b, w, first, total, texel); return true;
+            default: color = weighted_window<0>(p.a, p.b, w, first, total, texel); return true;
+        }
+    }
+    color = weighted_window<0>(p.a, p.b, w, first, total,
+                               [&](int x, int y) { return mip.texel(p.level, p.x0 + x, p.y0 + y); });
+    return true;
 }
 
 // The box over the texels the snapped corners span (Collapsed::Box).
@@ -493,7 +553,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     r.level = static_cast<float>(level);
     r.path = Path::FFMExact;
     auto coverage = [&](int x, int y) { return static_cast<float>(grid.coverage(x, y)); };
-    if (!window_mean(mip_, level, x0, y0, w, h, coverage, r.color, &r.texels)) r.color = mip_.texel(level, x0, y0);
+    if (!window_mean(mip_, level, x0, y0, w, h, coverage, r.color, r.texels)) r.color = mip_.texel(level, x0, y0);
     return r;
 }
 
