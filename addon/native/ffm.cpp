@@ -18,16 +18,6 @@
 
 namespace ffmip {
 
-struct FFMFilter::Plan {
-    int level = 0;
-    int shape = -1;     // index into shapes_
-    int a = 0, b = 0;   // window texels along u, v
-    int x0 = 0, y0 = 0; // window's lower-left texel in the level
-    int gx[4] = {}, gy[4] = {};  // snapped corners in window grid coordinates
-    int pos[4] = {};    // snap position of each corner (TableSpec numbering)
-    int span[2] = {};   // window texels the snapped corners span, minus one
-};
-
 namespace {
 
 // Corners snapped at one level: grid coordinates and their extent.
@@ -464,11 +454,24 @@ Sample level_fallback(const MipMap& mip, const Footprint& fp) {
 
 }  // namespace
 
-Sample FFMFilter::fixed(const Footprint& fp) {
-    Plan p;
-    const Quad q0 = to_level0(mip_, fp.uv);
-    if (!plan(q0, true, p)) return level_fallback(mip_, fp);
-    return execute(p, q0);
+void FFMFilter::prepare(Pending& next) const {
+    next.q0 = to_level0(mip_, next.fp.uv);
+    next.planned = plan(next.q0, true, next.plan);
+    if (!next.planned) return;
+    // The window's rows, where it lies inside the level (across an edge the
+    // wrap rules read it, texel by texel).
+    const Plan& p = next.plan;
+    const Level& lv = mip_.level(p.level);
+    if (p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height)
+        for (int y = 0; y < p.b; ++y) {
+            const Color4* row = &lv.at(p.x0, p.y0 + y);
+            prefetch(row);
+            prefetch(row + p.a - 1);
+        }
+}
+
+Sample FFMFilter::finish(const Pending& pending) {
+    return pending.planned ? execute(pending.plan, pending.q0) : level_fallback(mip_, pending.fp);
 }
 
 // ---- Adaptive policy (section 3) -----------------------------------------------------

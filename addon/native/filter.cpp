@@ -47,12 +47,17 @@ int batch_threads(int64_t n, Mode mode, int threads) {
 // Pixels ahead whose corners the batch loop asks the memory system for.
 constexpr int64_t kPrefetchAhead = 16;
 
-inline void prefetch(const void* address) {
-#if defined(__GNUC__) || defined(__clang__)
-    __builtin_prefetch(address);
-#else
-    (void)address;
-#endif
+// Writes pixel k's sample to the outputs (C channels).
+inline void store(const FilterOutput& o, int C, int64_t k, const Sample& s) {
+    float* color = o.colors + k * C;
+    if (C == 4) {
+        std::memcpy(color, &s.color.v, sizeof s.color.v);  // one 16-byte store
+    } else {
+        for (int c = 0; c < C; ++c) color[c] = s.color.v[c];
+    }
+    o.level[k] = s.level;
+    o.texels[k] = s.texels;
+    o.path[k] = static_cast<uint8_t>(s.path);
 }
 
 // Runs sample(fp) over the batch: the mode is dispatched once per batch, so
@@ -78,15 +83,34 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
             // them with: a stall of a dozen cycles a pixel). Sample{}: Invalid,
             // colour 0, level 0, no texels.
             const Sample s = make_footprint(mip, quads + 8 * k, fp) ? sample(fp) : Sample{};
-            float* color = o.colors + k * C;
-            if (C == 4) {
-                std::memcpy(color, &s.color.v, sizeof s.color.v);  // one 16-byte store
-            } else {
-                for (int c = 0; c < C; ++c) color[c] = s.color.v[c];
-            }
-            o.level[k] = s.level;
-            o.texels[k] = s.texels;
-            o.path[k] = static_cast<uint8_t>(s.path);
+            store(o, C, k, s);
+        }
+    });
+}
+
+// run_batch for a filter in two steps: prepare(pending), once make_footprint
+// has filled pending.fp, for each pixel one ahead of finish(pending), so that
+// what the next pixel reads is on its way from memory while this one is
+// finished.
+template <class Pending, class Prepare, class Finish>
+void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
+                     Prepare&& prepare, Finish&& finish) {
+    parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
+        const int C = mip.channels();
+        const FilterOutput o = out;
+        Pending pending[2];
+        bool valid[2];
+        auto start = [&](int64_t k) {
+            Pending& next = pending[k & 1];
+            valid[k & 1] = make_footprint(mip, quads + 8 * k, next.fp);
+            if (valid[k & 1]) prepare(next);
+        };
+        start(begin);
+        for (int64_t k = begin; k < end; ++k) {
+            if (k + kPrefetchAhead < n) prefetch(quads + 8 * (k + kPrefetchAhead));
+            if (k + 1 < end) start(k + 1);
+            const Sample s = valid[k & 1] ? finish(pending[k & 1]) : Sample{};
+            store(o, C, k, s);
         }
     });
 }
@@ -108,7 +132,10 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
         case Mode::Trilinear: return run([&](const Footprint& fp) { return sample_trilinear(mip, fp); });
         case Mode::FootprintAssembly:
             return run([&](const Footprint& fp) { return sample_footprint_assembly(mip, fp, opt.fa_max_probes); });
-        case Mode::FFM: return run([&](const Footprint& fp) { return ffm.fixed(fp); });
+        case Mode::FFM:
+            return run_batch_ahead<FFMFilter::Pending>(
+                mip, quads, n, threads, out, [&](FFMFilter::Pending& p) { ffm.prepare(p); },
+                [&](const FFMFilter::Pending& p) { return ffm.finish(p); });
         case Mode::FFMAdaptive: return run([&](const Footprint& fp) { return ffm.adaptive(fp); });
         case Mode::FFMExact: return run([&](const Footprint& fp) { return ffm.exact(fp); });
         case Mode::EWA: return run([&](const Footprint& fp) { return sample_ewa(mip, fp, opt.ewa_max_anisotropy); });

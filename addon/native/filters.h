@@ -20,6 +20,16 @@ struct Sample {
     Path path = Path::Invalid;
 };
 
+// Asks the memory system for the cache line holding address; no effect
+// where the compiler has no way to.
+inline void prefetch(const void* address) {
+#if defined(__GNUC__) || defined(__clang__)
+    __builtin_prefetch(address);
+#else
+    (void)address;
+#endif
+}
+
 // Nearest, bilinear and trilinear, and the sampling primitives the other
 // filters build on, are inline in sampling.h.
 
@@ -47,14 +57,35 @@ class FFMFilter {
   public:
     FFMFilter(const MipMap& mip, const FilterOptions& opt);
 
-    Sample fixed(const Footprint& fp);
+    // Level, window and snapped corners of one footprint.
+    struct Plan {
+        int level = 0;
+        int shape = -1;     // index into shapes_
+        int a = 0, b = 0;   // window texels along u, v
+        int x0 = 0, y0 = 0; // window's lower-left texel in the level
+        int gx[4] = {}, gy[4] = {};  // snapped corners in window grid coordinates
+        int pos[4] = {};    // snap position of each corner (TableSpec numbering)
+        int span[2] = {};   // window texels the snapped corners span, minus one
+    };
+
+    // FFM as the paper describes it, in two steps: prepare() plans a pixel and
+    // asks for its window's rows, finish() filters it. A batch prepares each
+    // pixel one ahead of finishing it: a pixel takes about a thousand
+    // instructions, more than the processor looks ahead, so without this the
+    // window's first load waited on memory in every pixel of a random set.
+    struct Pending {
+        Footprint fp;  // filled by the batch
+        Quad q0;       // fp in level-0 texels
+        Plan plan;
+        bool planned;  // false: the window fits at no level
+    };
+    void prepare(Pending& next) const;
+    Sample finish(const Pending& pending);
     Sample adaptive(const Footprint& fp);
     Sample exact(const Footprint& fp);
     // 0: the paper's structure holds both triangles, 1: it misses one, 2: no
     // table lookup (the window fits at no level).
     uint8_t paper_premise(const Footprint& fp);
-
-    struct Plan;  // level, window and snapped corners of one footprint
 
   private:
     bool plan(const Quad& q0, bool fit, Plan& p) const;
