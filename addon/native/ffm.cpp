@@ -412,10 +412,19 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
         midline.emplace(at_level(q0, p.level));
         if (midline->thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, *midline, Path::FFMMidline);
     }
-    int tri[2][3];
-    const bool has_area = split(p, tri);
     Sample r;
     r.level = static_cast<float>(p.level);
+    // Every corner in one texel (midpoint snapping): the quad collapses onto
+    // that texel's centre, and its midline or box mean is that texel, so it is
+    // read at once. A sixth of the grazing plane's pixels, mostly magnified.
+    if (opt_.snapping == Snapping::Midpoint && p.span[0] == 0 && p.span[1] == 0) {
+        r.color = mip_.texel(p.level, p.x0, p.y0);
+        r.texels = 1;
+        r.path = Path::FFMCollapsed;
+        return r;
+    }
+    int tri[2][3];
+    const bool has_area = split(p, tri);
     r.texels = opt_.M;
     r.path = Path::FFM;
     if (has_area) {
@@ -432,6 +441,7 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     // Snapping took all the area (or, with byte weights, rounded it away).
     if (opt_.collapsed == Collapsed::Box) {
         r.color = span_box(mip_, p);
+        r.texels = (p.span[0] + 1) * (p.span[1] + 1);
         r.path = Path::FFMCollapsed;
         return r;
     }

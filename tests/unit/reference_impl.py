@@ -442,7 +442,7 @@ def ffm(levels, quad_uv, M=16, snapping="midpoint", weights="float", wrap_u="rep
             return dict(color=midline_mean(levels[l], qt, wrap_u, wrap_v), level=l, path="FFM_COLLAPSED", texels=None,
                         tris=tris)
         vals = [fetch(x + y * a) for y in range(span[1] + 1) for x in range(span[0] + 1)]
-        return dict(color=np.mean(vals, axis=0), level=l, path="FFM_COLLAPSED", texels=M, tris=tris)
+        return dict(color=np.mean(vals, axis=0), level=l, path="FFM_COLLAPSED", texels=len(vals), tris=tris)
     col = sum(wsum[t] * fetch(t) for t in range(M) if wsum[t] > 0) / wsum.sum()
     return dict(color=col, level=l, path="FFM", texels=M, tris=tris, pos=pos, shape=(a, b))
 

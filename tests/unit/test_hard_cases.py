@@ -276,6 +276,27 @@ def test_collapsed_footprint_with_float_weights_is_the_documented_box():
     assert not bad, f"expected {want} via FFM_COLLAPSED; got {bad}"
 
 
+@pytest.mark.parametrize("collapsed", ["midline", "box"])
+def test_footprint_inside_one_texel_is_that_texel(collapsed):
+    """Every corner in one level-0 texel (midpoint snapping): the snapped quad
+    is that texel's centre, so FFM gives the texel itself, one texel read, path
+    FFM_COLLAPSED, whichever collapsed rule is set. The same quad across a
+    texel boundary reads the box over both texels under collapsed="box"."""
+    tex = _tie_texture()
+    mip = ffmip.MipMap(tex, "clamp")
+    inside = [[6.1, 3.2], [6.9, 3.1], [6.8, 3.9], [6.2, 3.7]]
+    r = ffmip.filter(mip, _uv(inside, 16, 16)[None], mode="ffm", M=16, collapsed=collapsed)
+    assert ffmip.Path(int(r.path[0])).name == "FFM_COLLAPSED"
+    assert (r.level[0], r.texels[0], r.colors[0, 0]) == (0.0, 1, tex[3, 6])
+    across = [[6.6, 3.2], [7.4, 3.1], [7.3, 3.4], [6.7, 3.3]]
+    r = ffmip.filter(mip, _uv(across, 16, 16)[None], mode="ffm", M=16, collapsed=collapsed)
+    assert ffmip.Path(int(r.path[0])).name == "FFM_COLLAPSED"
+    if collapsed == "box":
+        assert r.texels[0] == 2 and r.colors[0, 0] == pytest.approx((tex[3, 6] + tex[3, 7]) / 2)
+    else:
+        assert tex[3, 6] < r.colors[0, 0] < tex[3, 7]
+
+
 @pytest.mark.parametrize("mode", ["ffm", "ffm_adaptive"])
 @pytest.mark.parametrize("wrap", ["repeat", "black"])
 def test_collapsed_footprints_take_the_mean_along_their_midline(mode, wrap):
