@@ -11,7 +11,12 @@
 #include <cstdint>
 #include <cmath>
 #include <optional>
+#include <cstring>
 #include <type_traits>
+
+#if defined(__SSE4_1__)
+#include <smmintrin.h>
+#endif
 
 #include "coverage.h"
 #include "sampling.h"
@@ -35,8 +40,30 @@ struct Snapped {
 //  * Integer: the grid corner outward from the quad's centre on each axis, so
 //    the snapped quad contains the original and keeps an interior.
 Snapped snap(const Quad& q0, const Vec2& scale, Snapping snapping) {
-    const Quad q = q0.scaled(scale.x, scale.y);
     Snapped s;
+#if defined(__SSE4_1__)
+    if (snapping == Snapping::Midpoint) {
+        // A corner's two coordinates to an instruction, and the extent from
+        // minima and maxima of (u, v) pairs: the scalar code took 70
+        // instructions. The same floors, so the same cells.
+        const __m128d sc = _mm_set_pd(scale.y, scale.x);
+        auto cell = [&](int k) { return _mm_cvttpd_epi32(_mm_floor_pd(_mm_mul_pd(_mm_loadu_pd(&q0.p[k].x), sc))); };
+        const __m128i c01 = _mm_unpacklo_epi64(cell(0), cell(1));  // x0 y0 x1 y1
+        const __m128i c23 = _mm_unpacklo_epi64(cell(2), cell(3));  // x2 y2 x3 y3
+        const __m128i a = _mm_shuffle_epi32(c01, _MM_SHUFFLE(3, 1, 2, 0));  // x0 x1 y0 y1
+        const __m128i b = _mm_shuffle_epi32(c23, _MM_SHUFFLE(3, 1, 2, 0));  // x2 x3 y2 y3
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(s.gx), _mm_unpacklo_epi64(a, b));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(s.gy), _mm_unpackhi_epi64(a, b));
+        __m128i lo = _mm_min_epi32(c01, c23), hi = _mm_max_epi32(c01, c23);
+        lo = _mm_min_epi32(lo, _mm_shuffle_epi32(lo, _MM_SHUFFLE(1, 0, 3, 2)));  // lanes 0, 1: min x, min y
+        hi = _mm_max_epi32(hi, _mm_shuffle_epi32(hi, _MM_SHUFFLE(1, 0, 3, 2)));
+        const __m128i extent = _mm_sub_epi32(hi, lo);
+        s.x0 = _mm_cvtsi128_si32(lo), s.y0 = _mm_extract_epi32(lo, 1);
+        s.w = _mm_cvtsi128_si32(extent), s.h = _mm_extract_epi32(extent, 1);
+        return s;
+    }
+#endif
+    const Quad q = q0.scaled(scale.x, scale.y);
     if (snapping == Snapping::Midpoint) {
         for (int k = 0; k < 4; ++k) {
             s.gx[k] = static_cast<int>(std::floor(q.p[k].x));
@@ -67,10 +94,14 @@ void place(const Snapped& s, Snapping snapping, FFMFilter::Plan& p) {
     const int extra = snapping == Snapping::Midpoint ? 1 : 0;
     const int gw = p.a + 1 - extra;
     p.x0 = s.x0, p.y0 = s.y0;
+    // Into locals first: stores through p could alias s, which kept the
+    // compiler from treating the four corners at once.
+    int gx[4], gy[4], pos[4];
     for (int k = 0; k < 4; ++k) {
-        p.gx[k] = s.gx[k] - s.x0, p.gy[k] = s.gy[k] - s.y0;
-        p.pos[k] = p.gx[k] + p.gy[k] * gw;
+        gx[k] = s.gx[k] - s.x0, gy[k] = s.gy[k] - s.y0;
+        pos[k] = gx[k] + gy[k] * gw;
     }
+    std::memcpy(p.gx, gx, sizeof gx), std::memcpy(p.gy, gy, sizeof gy), std::memcpy(p.pos, pos, sizeof pos);
     // Grid corners bound texels: n + 1 corner positions span n texels.
     p.span[0] = std::max(0, s.w + extra - 1), p.span[1] = std::max(0, s.h + extra - 1);
 }
