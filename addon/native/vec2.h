@@ -8,6 +8,10 @@
 #include <cmath>
 #include <utility>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace ffmip {
 
 struct Vec2 {
@@ -52,11 +56,23 @@ struct Quad {
 
     // The corners' bounding box.
     Box bounds() const {
+#if defined(__SSE2__)
+        // Each corner's (u, v) as one vector: three minima and three maxima
+        // instead of a dozen scalar ones.
+        const __m128d c0 = _mm_loadu_pd(&p[0].x), c1 = _mm_loadu_pd(&p[1].x);
+        const __m128d c2 = _mm_loadu_pd(&p[2].x), c3 = _mm_loadu_pd(&p[3].x);
+        const __m128d lo = _mm_min_pd(_mm_min_pd(c0, c1), _mm_min_pd(c2, c3));
+        const __m128d hi = _mm_max_pd(_mm_max_pd(c0, c1), _mm_max_pd(c2, c3));
+        Box b;
+        _mm_storel_pd(&b.lo_x, lo), _mm_storeh_pd(&b.lo_y, lo);
+        _mm_storel_pd(&b.hi_x, hi), _mm_storeh_pd(&b.hi_y, hi);
+#else
         Box b{p[0].x, p[0].y, p[0].x, p[0].y};
         for (const Vec2& c : p) {
             b.lo_x = std::min(b.lo_x, c.x), b.hi_x = std::max(b.hi_x, c.x);
             b.lo_y = std::min(b.lo_y, c.y), b.hi_y = std::max(b.hi_y, c.y);
         }
+#endif
         return b;
     }
     Quad scaled(double sx, double sy) const {
