@@ -6,7 +6,7 @@ only when it is used.
 """
 
 from ._native import Path
-from .api import MODES, FilterResult, MipMap, filter, paper_premise
+from .api import MODES, TEXEL_LIMIT, FilterResult, MipMap, filter, paper_premise
 from .cache import clear_table_memory, set_cache_directory, table_cache_stats
 from .tables import table_sizes
 
@@ -17,6 +17,7 @@ __all__ = [
     "FilterResult",
     "MipMap",
     "Path",
+    "TEXEL_LIMIT",
     "clear_table_memory",
     "filter",
     "paper_premise",

@@ -45,13 +45,20 @@ def _wrap(name: str, value) -> "_native.Wrap":
     return getattr(_native.Wrap, _choice(name, value, WRAPS))
 
 
+#: Largest texel magnitude a MipMap accepts. The filters blend and weigh
+#: differences of texels in float32; beyond about 1.7e38 a difference
+#: overflows, and a zero weight times it is NaN. At 1e30 the largest sums
+#: (64 texels, byte weights up to 510) stay far inside float32's range.
+TEXEL_LIMIT = 1e30
+
+
 class MipMap:
     """A texture and its MIPmap pyramid, built once and filtered many times.
 
     Args:
         texels: float32 (or float64) array, shape (H, W, C) with C = 1..4, or
             (H, W) for one channel; scene-linear, row 0 at v = 0. Every value
-            must be finite.
+            must be finite and within ±TEXEL_LIMIT (1e30).
         wrap: "repeat", "clamp" or "black" (zero outside) for both axes.
         wrap_u, wrap_v: per-axis wrap, overriding ``wrap``.
 
@@ -75,8 +82,12 @@ class MipMap:
             raise ValueError(f"texels must be at most 65536 on a side, got {arr.shape[:2]}")
         with np.errstate(over="ignore"):  # float64 beyond float32's range becomes Inf, refused below
             arr = np.ascontiguousarray(arr, dtype=np.float32)
-        if not np.isfinite(arr).all():
+        # min and max propagate NaN, and need no temporary array.
+        lo, hi = (float(arr.min()), float(arr.max()))
+        if not (np.isfinite(lo) and np.isfinite(hi)):
             raise ValueError("texels must all be finite (found NaN or Inf)")
+        if max(-lo, hi) > np.float32(TEXEL_LIMIT):  # the limit as float32 holds it
+            raise ValueError(f"texels must lie within ±{TEXEL_LIMIT:g}, found values from {lo:g} to {hi:g}")
         _choice("wrap", wrap, WRAPS)
         self.wrap_u = _choice("wrap_u", wrap_u or wrap, WRAPS)
         self.wrap_v = _choice("wrap_v", wrap_v or wrap, WRAPS)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import ffmip
+from ffmip import synthetic
 
 GOOD_TEX = np.zeros((4, 4, 3), np.float32)
 GOOD_Q = np.full((2, 4, 2), 0.5)
@@ -49,6 +50,25 @@ def test_float64_texels_beyond_float32_range_are_rejected():
     tex[0, 0, 0] = 1e300  # finite in float64, inf once stored as float32
     with pytest.raises(ValueError, match="texels"):
         ffmip.MipMap(tex)
+
+
+def test_texels_beyond_the_limit_are_rejected_and_at_the_limit_give_finite_results():
+    """Texels of +-3e38 are finite, but their differences overflow float32, and
+    the filters returned NaN from them: they are refused. At +-TEXEL_LIMIT
+    every mode gives finite colours within the limit."""
+    tex = np.zeros((16, 16, 1), np.float32)
+    tex[::2] = 3e38
+    tex[1::2] = -3e38
+    with pytest.raises(ValueError, match="texels must lie within"):
+        ffmip.MipMap(tex)
+    tex = np.where(tex > 0, ffmip.TEXEL_LIMIT, -ffmip.TEXEL_LIMIT).astype(np.float32)
+    mip = ffmip.MipMap(tex)
+    sets = synthetic.standard_sets(16, n=300)
+    quads = np.concatenate([sets["aniso_4"], sets["isotropic"], sets["grazing_plane"][::20]])
+    for mode in ffmip.MODES:
+        for kw in ([dict(M=8), dict(M=64, snapping="integer", weights="float")] if mode.startswith("ffm") else [{}]):
+            c = ffmip.filter(mip, quads, mode=mode, **kw).colors
+            assert np.isfinite(c).all() and np.abs(c).max() <= np.float32(ffmip.TEXEL_LIMIT) * (1 + 1e-6), (mode, kw)
 
 
 @pytest.mark.parametrize("kw,exc,name", [
