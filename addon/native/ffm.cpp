@@ -287,17 +287,15 @@ bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&
 // vector) into w, as floats; returns their sum. Byte weights sum as integers,
 // exactly, so the total is the same in any order; float weights sum in window
 // order, as the mean below adds them.
-template <class W>
-float sum_weights(const W* w1, const W* w2, int M, float* w) {
+template <int M, class W>
+float sum_weights(const W* w1, const W* w2, float* w) {
     if constexpr (std::is_integral_v<W>) {
-        // In runs of 8 (M is a multiple of 8), which the compiler vectorises.
         int total = 0;
-        for (int t = 0; t < M; t += 8)
-            for (int k = t; k < t + 8; ++k) {
-                const int s = w1[k] + w2[k];
-                w[k] = static_cast<float>(s);
-                total += s;
-            }
+        for (int t = 0; t < M; ++t) {
+            const int s = w1[t] + w2[t];
+            w[t] = static_cast<float>(s);
+            total += s;
+        }
         return static_cast<float>(total);
     } else {
         float total = 0.f;
@@ -306,31 +304,48 @@ float sum_weights(const W* w1, const W* w2, int M, float* w) {
     }
 }
 
-// The mean of an a x b window (A = a where the width is a compile-time
-// constant, else 0) under weights w (row-major, summing to total > 0),
-// anchored at texel `first`, the first whose weight is positive, as
-// WeightedMean is: a constant region comes back exactly. Every texel of the
-// window is read and weighed, zero weights included: a table's vector is zero
-// on a third of a 4 x 4 window, and the loop with a branch per texel cost
+// The mean of an a x b window under weights w (row-major, summing to
+// total > 0), anchored at texel `first`, the first whose weight is positive,
+// as WeightedMean is: a constant region comes back exactly. Every texel of
+// the window is read and weighed, zero weights included: a table's vector is
+// zero on a third of a 4 x 4 window, and the loop with a branch per texel cost
 // three times the instructions of the arithmetic. Adding 0 * d leaves a sum
-// as it was, so the result is the one the skipping loop gave.
-template <int A, class Texel>
+// as it was (+0 stays +0), so the result is the one the skipping loop gave.
+// A, B: a and b where they are compile-time constants (the loops then unroll),
+// else 0.
+template <int A, int B, class Texel>
 Color4 weighted_window(int a, int b, const float* w, int first, float total, Texel&& texel) {
-    const int width = A ? A : a;
+    const int width = A ? A : a, height = B ? B : b;
     const Color4 anchor = texel(first % width, first / width);
     Lanes4 sum = {0.f, 0.f, 0.f, 0.f};
-    for (int y = first / width; y < b; ++y)
+    for (int y = 0; y < height; ++y)
         for (int x = 0; x < width; ++x) sum += (texel(x, y).v - anchor.v) * w[y * width + x];
     return {anchor.v + sum * (1.0f / total)};
 }
 
+// Calls f(std::integral_constant<int, a>{}) for a window width a of M's shapes
+// (2 .. M / 2).
+template <int M, class F>
+void with_width(int a, F&& f) {
+    auto call = [&](auto width) {
+        if constexpr (decltype(width)::value <= M / 2) f(width);
+    };
+    switch (a) {
+        case 2: return call(std::integral_constant<int, 2>{});
+        case 4: return call(std::integral_constant<int, 4>{});
+        case 8: return call(std::integral_constant<int, 8>{});
+        case 16: return call(std::integral_constant<int, 16>{});
+        case 32: return call(std::integral_constant<int, 32>{});
+    }
+}
+
 // The window filtered with eq 13's weights; false where no weight is positive.
-// Inside the level the rows are read in place, with the window's width fixed
-// at compile time for the shapes of M = 8..64; else with the wrap rules.
-template <class W>
-bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M, Color4& color) {
-    float w[64];
-    const float total = sum_weights(w1, w2, M, w);
+// Inside the level the rows are read in place, with M and the window's shape
+// fixed at compile time; else with the wrap rules.
+template <int M, class W>
+bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, Color4& color) {
+    float w[M];
+    const float total = sum_weights<M>(w1, w2, w);
     if (!(total > 0)) return false;
     int first = 0;
     while (!(w[first] > 0)) ++first;
@@ -339,16 +354,26 @@ bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, con
         const Color4* base = &lv.at(p.x0, p.y0);
         const int stride = lv.width;
         auto texel = [&](int x, int y) -> const Color4& { return base[y * stride + x]; };
-        switch (p.a) {
-            case 2: color = weighted_window<2>(p.a, p.b, w, first, total, texel); return true;
-            case 4: color = weighted_window<4>(p.a, p.b, w, first, total, texel); return true;
-            case 8: color = weighted_window<8>(p.a, p.b, w, first, total, texel); return true;
-            default: color = weighted_window<0>(p.a, p.b, w, first, total, texel); return true;
-        }
+        with_width<M>(p.a, [&](auto width) {
+            constexpr int A = decltype(width)::value;
+            color = weighted_window<A, M / A>(A, M / A, w, first, total, texel);
+        });
+        return true;
     }
-    color = weighted_window<0>(p.a, p.b, w, first, total,
-                               [&](int x, int y) { return mip.texel(p.level, p.x0 + x, p.y0 + y); });
+    color = weighted_window<0, 0>(p.a, p.b, w, first, total,
+                                  [&](int x, int y) { return mip.texel(p.level, p.x0 + x, p.y0 + y); });
     return true;
+}
+
+// filter_window for the M of the batch (8, 16, 32 or 64).
+template <class W>
+bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M, Color4& color) {
+    switch (M) {
+        case 8: return filter_window<8>(mip, p, w1, w2, color);
+        case 16: return filter_window<16>(mip, p, w1, w2, color);
+        case 32: return filter_window<32>(mip, p, w1, w2, color);
+        default: return filter_window<64>(mip, p, w1, w2, color);
+    }
 }
 
 // The box over the texels the snapped corners span (Collapsed::Box).
