@@ -45,24 +45,16 @@ class WeightedMean {
   public:
     explicit WeightedMean(const Color4& anchor) : anchor_(anchor) {}
     void add(const Color4& t, float w) {
-        // The difference first, into a local: the sums' stores then cannot
-        // alias the texel's loads, and the four channels go as one vector.
-        const Color4 d = t - anchor_;
-        for (int c = 0; c < 4; ++c) sum_[c] += w * d.v[c];
+        sum_ = sum_ + (t.v - anchor_.v) * w;
         weight_ += w;
     }
     float weight() const { return weight_; }
     // Undefined for a zero total weight; callers guard that case first.
-    Color4 mean() const {
-        Color4 r = anchor_;
-        const float inv = 1.0f / weight_;
-        for (int c = 0; c < 4; ++c) r.v[c] += sum_[c] * inv;
-        return r;
-    }
+    Color4 mean() const { return {anchor_.v + sum_ * (1.0f / weight_)}; }
 
   private:
     Color4 anchor_;
-    float sum_[4] = {0.f, 0.f, 0.f, 0.f};
+    Lanes4 sum_ = {0.f, 0.f, 0.f, 0.f};
     float weight_ = 0.f;
 };
 

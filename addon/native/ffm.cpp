@@ -403,17 +403,18 @@ struct Midline {
         const Vec2 m12 = (p[1] + p[2]) * 0.5, m30 = (p[3] + p[0]) * 0.5;
         const Vec2 d1 = m23 - m01, d2 = m30 - m12;
         const double len1 = dot(d1, d1), len2 = dot(d2, d2);
-        Vec2 from1 = m01, to1 = m23, from2 = m12, to2 = m30;
-        sort_ends(from1, to1), sort_ends(from2, to2);
         // On equal lengths the bimedian whose sorted end points come first.
-        const bool first = len1 != len2 ? len1 > len2 : segment_less(from1, to1, from2, to2);
-        from = first ? from1 : from2, to = first ? to1 : to2;
+        const bool first = len1 != len2 ? len1 > len2 : segment_less(m01, m23, m12, m30);
+        // The chosen bimedian's ends in sorted order; edge_a holds the end it
+        // started from (the mid-point of p0 p1, or of p1 p2).
+        from = first ? m01 : m12, to = first ? m23 : m30;
+        const bool swapped = lex_less(to, from);
+        if (swapped) std::swap(from, to);
         const Vec2 d = to - from;
         length2 = dot(d, d);
         const Vec2 edge_a = first ? p[1] - p[0] : p[2] - p[1], edge_b = first ? p[3] - p[2] : p[0] - p[3];
-        const bool a_at_from = first ? from == m01 : from == m12;
-        w_from = std::fabs(cross(a_at_from ? edge_a : edge_b, d));
-        w_to = std::fabs(cross(a_at_from ? edge_b : edge_a, d));
+        w_from = std::fabs(cross(swapped ? edge_b : edge_a, d));
+        w_to = std::fabs(cross(swapped ? edge_a : edge_b, d));
     }
     // Whether the mean of the two ends' widths is below `width` texels.
     bool thinner_than(double width) const {
