@@ -319,7 +319,7 @@ Color4 weighted_window(int a, int b, const float* w, int first, float total, Tex
     const Color4 anchor = texel(first % width, first / width);
     Lanes4 sum = {0.f, 0.f, 0.f, 0.f};
     for (int y = 0; y < height; ++y)
-        for (int x = 0; x < width; ++x) sum += (texel(x, y).v - anchor.v) * w[y * width + x];
+        for (int x = 0; x < width; ++x) sum = sum + (texel(x, y).v - anchor.v) * w[y * width + x];
     return {anchor.v + sum * (1.0f / total)};
 }
 
