@@ -8,7 +8,13 @@ prints per mode: ns/pixel on one thread and on all threads (medians of
 minified pixels (trilinear level > 0), and both as ratios to trilinear. Then
 the paper's claims and the project's targets beside what was measured.
 
-    python benchmarks/filter_modes.py [--repeats 3] [--json out.json]
+By default the timed runs go round-robin over the modes, so each call starts
+with the caches holding another mode's data (a cold start); --order per-mode
+runs each mode's calls back to back instead, so they find the texels of their
+own footprints still cached (a renderer's steady state). The random sets'
+ratios differ between the two; the grazing plane's hardly do.
+
+    python benchmarks/filter_modes.py [--repeats 3] [--order per-mode] [--json out.json]
 """
 
 from __future__ import annotations
@@ -52,17 +58,27 @@ CONFIGS = [
 ]
 
 
-def timings(mip, quads, repeats):
-    """Median seconds per config on one thread and on all threads. The
-    repeats go round-robin over the configs, so a slow spell of the machine
-    falls on every mode alike and the ratios stay fair."""
+def timings(mip, quads, repeats, order="round-robin"):
+    """Median seconds per config on one thread and on all threads. Round-robin:
+    the repeats go over all configs in turn, so a slow spell of the machine
+    falls on every mode alike and the ratios stay fair. Per-mode: each config's
+    repeats back to back, one thread and all threads alternating."""
     runs = {(label, threads): [] for label, _, _ in CONFIGS for threads in (1, 0)}
-    for _ in range(repeats):
-        for label, mode, kw in CONFIGS:
-            for threads in (1, 0):
-                t0 = time.perf_counter()
-                ffmip.filter(mip, quads, mode, threads=threads, **kw)
-                runs[label, threads].append(time.perf_counter() - t0)
+
+    def run(label, mode, kw):
+        for threads in (1, 0):
+            t0 = time.perf_counter()
+            ffmip.filter(mip, quads, mode, threads=threads, **kw)
+            runs[label, threads].append(time.perf_counter() - t0)
+
+    if order == "round-robin":
+        for _ in range(repeats):
+            for config in CONFIGS:
+                run(*config)
+    else:
+        for config in CONFIGS:
+            for _ in range(repeats):
+                run(*config)
     return {key: float(np.median(v)) for key, v in runs.items()}
 
 
@@ -70,7 +86,7 @@ def rmse(a, b):
     return float(np.sqrt(np.mean((a[:, :3] - b[:, :3]) ** 2)))
 
 
-def measure(mip, quads, repeats):
+def measure(mip, quads, repeats, order):
     """Rows for one texture and footprint set."""
     minified = ffmip.filter(mip, quads, "trilinear").level > 0
     ref = ffmip.filter(mip, quads[minified], "reference").colors
@@ -78,7 +94,7 @@ def measure(mip, quads, repeats):
     for _, mode, kw in CONFIGS:
         ffmip.filter(mip, quads[:64], mode, **kw)
     rows = []
-    times = timings(mip, quads, repeats)
+    times = timings(mip, quads, repeats, order)
     for label, mode, kw in CONFIGS:
         t1, tn = times[label, 1], times[label, 0]
         res = ffmip.filter(mip, quads, mode, **kw)
@@ -192,11 +208,14 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per mode (median reported)")
     ap.add_argument("--footprints", type=int, default=20000, help="footprints per synthetic set")
+    ap.add_argument("--order", choices=["round-robin", "per-mode"], default="round-robin",
+                    help="round-robin: timed runs go over all modes in turn (cold caches); "
+                    "per-mode: each mode's runs back to back (warm caches)")
     ap.add_argument("--json", help="also write the measurements here")
     args = ap.parse_args()
 
     print(f"# ffmip {ffmip.__version__}: filter modes, speed against error")
-    print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} hardware threads, Python {platform.python_version()}, numpy {np.__version__}")
+    print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} hardware threads, Python {platform.python_version()}, numpy {np.__version__}; timed runs {args.order}")
     textures = {
         "checkerboard": synthetic.checkerboard(1024, 16),
         "value_noise": synthetic.value_noise(1024),
@@ -207,7 +226,7 @@ def main():
         mip = ffmip.MipMap(tex)
         results[tname] = {}
         for sname, quads in sets.items():
-            rows, minified = measure(mip, quads, args.repeats)
+            rows, minified = measure(mip, quads, args.repeats, args.order)
             copy = copy_ns(quads, args.repeats)
             results[tname][sname] = {"rows": rows, "footprints": len(quads), "minified": minified, "copy_ns": copy}
             print_table(f"{tname} / {sname}", rows, len(quads), minified, copy)

@@ -23,3 +23,38 @@ def test_filter_modes_benchmark_runs(tmp_path):
     assert {r["config"] for r in rows} >= {"trilinear", "ffm M=16", "ffm_exact M=16", "reference"}
     ref = next(r for r in rows if r["config"] == "reference")
     assert ref["rmse"] == 0.0
+
+
+def test_both_timing_orders_time_every_config_on_one_and_all_threads(monkeypatch):
+    """--order round-robin and per-mode run the same calls, only in another
+    order: each config gets a median on one thread and on all threads."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import filter_modes
+    finally:
+        sys.path.pop(0)
+    import ffmip
+    from ffmip import synthetic
+
+    calls = []
+    real_filter = ffmip.filter
+
+    def counting_filter(mip, quads, mode, **kw):
+        calls.append((mode, kw.get("threads")))
+        return real_filter(mip, quads, mode, **kw)
+
+    monkeypatch.setattr(ffmip, "filter", counting_filter)
+    mip = ffmip.MipMap(synthetic.value_noise(32))
+    quads = synthetic.standard_sets(32, n=20)["aniso_4"]
+    orders = {}
+    for order in ("round-robin", "per-mode"):
+        calls.clear()
+        times = filter_modes.timings(mip, quads, 2, order)
+        assert set(times) == {(label, t) for label, _, _ in filter_modes.CONFIGS for t in (1, 0)}
+        assert all(v > 0 for v in times.values())
+        orders[order] = list(calls)
+    assert sorted(orders["round-robin"], key=repr) == sorted(orders["per-mode"], key=repr)
+    assert orders["round-robin"] != orders["per-mode"]
+    n = len(filter_modes.CONFIGS)
+    assert [m for m, _ in orders["per-mode"][:4]] == [filter_modes.CONFIGS[0][1]] * 4
+    assert len(orders["per-mode"]) == 4 * n
