@@ -10,8 +10,8 @@
 #include <climits>
 #include <cstdint>
 #include <cmath>
-#include <optional>
 #include <cstring>
+#include <optional>
 #include <type_traits>
 
 #if defined(__SSE4_1__)
@@ -273,7 +273,7 @@ bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&
         return mean.mean();
     };
     const Level& lv = mip.level(l);
-    if (x0 >= 0 && y0 >= 0 && x0 + w <= lv.width && y0 + h <= lv.height) {
+    if (lv.holds(x0, y0, w, h)) {
         const Color4* base = &lv.at(x0, y0);
         const int stride = lv.width;
         color = weigh([&](int x, int y) -> const Color4& { return base[y * stride + x]; });
@@ -323,12 +323,16 @@ Color4 weighted_window(int a, int b, const float* w, int first, float total, Tex
     return {anchor.v + sum * (1.0f / total)};
 }
 
-// Calls f(std::integral_constant<int, a>{}) for a window width a of M's shapes
-// (2 .. M / 2).
+// Calls f(std::integral_constant<int, a>{}) where a is a window width of M's
+// shapes (2 .. M / 2); false, calling nothing, for any other a.
 template <int M, class F>
-void with_width(int a, F&& f) {
+bool with_width(int a, F&& f) {
     auto call = [&](auto width) {
-        if constexpr (decltype(width)::value <= M / 2) f(width);
+        if constexpr (decltype(width)::value <= M / 2) {
+            f(width);
+            return true;
+        }
+        return false;
     };
     switch (a) {
         case 2: return call(std::integral_constant<int, 2>{});
@@ -337,11 +341,13 @@ void with_width(int a, F&& f) {
         case 16: return call(std::integral_constant<int, 16>{});
         case 32: return call(std::integral_constant<int, 32>{});
     }
+    return false;
 }
 
 // The window filtered with eq 13's weights; false where no weight is positive.
 // Inside the level the rows are read in place, with M and the window's shape
-// fixed at compile time; else with the wrap rules.
+// fixed at compile time; else (or for a shape M does not have) with the wrap
+// rules.
 template <int M, class W>
 bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, Color4& color) {
     float w[M];
@@ -350,15 +356,15 @@ bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, con
     int first = 0;
     while (!(w[first] > 0)) ++first;
     const Level& lv = mip.level(p.level);
-    if (p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height) {
+    if (lv.holds(p.x0, p.y0, p.a, p.b)) {
         const Color4* base = &lv.at(p.x0, p.y0);
         const int stride = lv.width;
         auto texel = [&](int x, int y) -> const Color4& { return base[y * stride + x]; };
-        with_width<M>(p.a, [&](auto width) {
+        const bool unrolled = with_width<M>(p.a, [&](auto width) {
             constexpr int A = decltype(width)::value;
             color = weighted_window<A, M / A>(A, M / A, w, first, total, texel);
         });
-        return true;
+        if (unrolled) return true;
     }
     color = weighted_window<0, 0>(p.a, p.b, w, first, total,
                                   [&](int x, int y) { return mip.texel(p.level, p.x0 + x, p.y0 + y); });
@@ -529,7 +535,7 @@ void FFMFilter::prepare(Pending& next) const {
     // wrap rules read it, texel by texel).
     const Plan& p = next.plan;
     const Level& lv = mip_.level(p.level);
-    if (p.x0 >= 0 && p.y0 >= 0 && p.x0 + p.a <= lv.width && p.y0 + p.b <= lv.height)
+    if (lv.holds(p.x0, p.y0, p.a, p.b))
         for (int y = 0; y < p.b; ++y) {
             const Color4* row = &lv.at(p.x0, p.y0 + y);
             prefetch(row);

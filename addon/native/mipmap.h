@@ -47,6 +47,8 @@ struct Level {
     std::vector<Color4> texels;  // row-major, row 0 at v = 0
 
     const Color4& at(int i, int j) const { return texels[static_cast<size_t>(j) * width + i]; }
+    // Whether the w x h texels whose lower-left is (i, j) all lie inside.
+    bool holds(int i, int j, int w, int h) const { return i >= 0 && j >= 0 && i + w <= width && j + h <= height; }
 };
 
 // Per-row running sums of level 0 in double precision, for the exact reference:
