@@ -1,5 +1,6 @@
 """Invariances (hypothesis): corner order, orientation, whole-period shifts
-under repeat (also at u = 1e4), and thread count."""
+under repeat (also at u = 1e4), thread count, and a pixel's neighbours in
+the batch."""
 
 from __future__ import annotations
 
@@ -187,6 +188,29 @@ def test_thread_count_is_bit_identical(mode):
             rt = ffmip.filter(mip, q[:n], mode=mode, threads=t, **kw)
             for f in ("colors", "level", "texels", "path"):
                 assert same_bits(getattr(r1, f)[:n], getattr(rt, f)), (mode, kw, t, n, f)
+
+
+@pytest.mark.parametrize("mode", ALL_MODES)
+def test_a_pixel_does_not_depend_on_its_neighbours_in_the_batch(mode):
+    """A pixel's result is the same whatever comes before or after it: a
+    shuffled batch gives the shuffled results, and pixels filtered one at a
+    time or in pairs give what the whole batch gave, bit for bit (FFM plans
+    each pixel one ahead of filtering it; invalid pixels sit among them)."""
+    h, w = 37, 29
+    mip = ffmip.MipMap(random_texture(h, w, 3, seed=5), "clamp")
+    q = mixed_quads(2000, w, h, seed=6)
+    q[::97] = np.nan
+    order = np.random.default_rng(7).permutation(len(q))
+    for kw in _opts(mode)[:2]:
+        whole = ffmip.filter(mip, q, mode=mode, threads=1, **kw)
+        shuffled = ffmip.filter(mip, q[order], mode=mode, threads=1, **kw)
+        for f in ("colors", "level", "texels", "path"):
+            assert same_bits(getattr(whole, f)[order], getattr(shuffled, f)), (mode, kw, f)
+        for k in list(range(0, 60, 7)) + [96, 97, 98]:
+            for part in (q[k : k + 1], q[k : k + 2]):
+                r = ffmip.filter(mip, part, mode=mode, threads=1, **kw)
+                for f in ("colors", "level", "texels", "path"):
+                    assert same_bits(getattr(whole, f)[k : k + len(part)], getattr(r, f)), (mode, kw, k, f)
 
 
 def test_integer_snapping_does_not_depend_on_labels_when_a_corner_sits_at_the_centre():
