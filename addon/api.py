@@ -131,12 +131,12 @@ class FilterResult:
         level: float32 (...) MIP level used, fractional where two are blended.
         texels: int32 (...) texels fetched for the pixel. FFM modes count the
             whole window (M, or 2 M with two windows), as the paper's hardware
-            fetches it, and a footprint filtered along its midline
+            fetches it; a footprint filtered along its midline
             (FFM_COLLAPSED under collapsed="midline", FFM_MIDLINE) the texels
-            read along it; ffm_exact and ewa count the texels
-            they weight;
-            reference counts the row-sum entries it reads (about the
-            perimeter in texels).
+            read along it, a collapsed one under collapsed="box" the texels
+            of its box, and one whose corners all lie in one texel 1;
+            ffm_exact and ewa count the texels they weight; reference counts
+            the row-sum entries it reads (about the perimeter in texels).
         path: uint8 (...) which path filtered the pixel, a :class:`ffmip.Path`
             code (e.g. TRILINEAR or FFM_TWO_WINDOWS inside ffm_adaptive;
             INVALID for non-finite corners, whose colour is 0).
