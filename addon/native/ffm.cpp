@@ -244,6 +244,17 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
 
 namespace {
 
+// Texel (x, y) of the window of level l whose lower-left is (x0, y0): read in
+// place, for a window that lies inside the level, or with the wrap rules.
+auto in_place_texels(const Level& lv, int x0, int y0) {
+    const Color4* base = &lv.at(x0, y0);
+    const int stride = lv.width;
+    return [base, stride](int x, int y) -> const Color4& { return base[y * stride + x]; };
+}
+auto wrapped_texels(const MipMap& mip, int l, int x0, int y0) {
+    return [&mip, l, x0, y0](int x, int y) { return mip.texel(l, x0 + x, y0 + y); };
+}
+
 // The mean of the w x h texels of level l whose lower-left is (x0, y0),
 // weighted by weight(x, y) (window coordinates) over the positive weights and
 // anchored at the first of them, so that a constant region comes back
@@ -273,13 +284,7 @@ bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&
         return mean.mean();
     };
     const Level& lv = mip.level(l);
-    if (lv.holds(x0, y0, w, h)) {
-        const Color4* base = &lv.at(x0, y0);
-        const int stride = lv.width;
-        color = weigh([&](int x, int y) -> const Color4& { return base[y * stride + x]; });
-    } else {
-        color = weigh([&](int x, int y) { return mip.texel(l, x0 + x, y0 + y); });
-    }
+    color = lv.holds(x0, y0, w, h) ? weigh(in_place_texels(lv, x0, y0)) : weigh(wrapped_texels(mip, l, x0, y0));
     return true;
 }
 
@@ -357,17 +362,14 @@ bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, con
     while (!(w[first] > 0)) ++first;
     const Level& lv = mip.level(p.level);
     if (lv.holds(p.x0, p.y0, p.a, p.b)) {
-        const Color4* base = &lv.at(p.x0, p.y0);
-        const int stride = lv.width;
-        auto texel = [&](int x, int y) -> const Color4& { return base[y * stride + x]; };
+        const auto texel = in_place_texels(lv, p.x0, p.y0);
         const bool unrolled = with_width<M>(p.a, [&](auto width) {
             constexpr int A = decltype(width)::value;
             color = weighted_window<A, M / A>(A, M / A, w, first, total, texel);
         });
         if (unrolled) return true;
     }
-    color = weighted_window<0, 0>(p.a, p.b, w, first, total,
-                                  [&](int x, int y) { return mip.texel(p.level, p.x0 + x, p.y0 + y); });
+    color = weighted_window<0, 0>(p.a, p.b, w, first, total, wrapped_texels(mip, p.level, p.x0, p.y0));
     return true;
 }
 

@@ -54,8 +54,8 @@ struct TableSpec {
     }
 };
 
-// Snap positions a table may have: (a + 1)(b + 1) is at most 99 (M = 64,
-// integer snapping, 2 x 32); build_table() refuses more.
+// Snap positions a table may have; build_table() refuses more. The most any
+// shape has is 99: (a + 1)(b + 1) for M = 64, integer snapping, 2 x 32.
 constexpr int kMaxPositions = 128;
 
 // C(n, 2) and C(n, 3) for n < kMaxPositions, so that a lookup adds two table
