@@ -33,53 +33,48 @@ struct Snapped {
 };
 
 // Snaps the corners of q0 (level-0 texels) at a level whose texels span
-// 1/scale level-0 texels:
-//  * Midpoint: the mid-point of the texel the corner lies in; floor() sends a
-//    corner on a grid line to the texel to its right and top (the paper's tie
-//    rule), at negative coordinates and across repeat seams alike.
-//  * Integer: the grid corner outward from the quad's centre on each axis, so
-//    the snapped quad contains the original and keeps an interior.
+// 1/scale level-0 texels; both rules are floor(x + offset) in the level's
+// texel coordinates:
+//  * Midpoint (offset 0): the mid-point of the texel the corner lies in.
+//  * Integer (offset 1/2): the nearest texel-grid corner.
+// floor() decides ties the same way for both: a corner on a grid line (MS) or
+// half-way between two (I) goes to the right and top (the paper's tie rule),
+// at negative coordinates and across repeat seams alike. Each corner snaps on
+// its own, so the result cannot depend on the corners' order.
 Snapped snap(const Quad& q0, const Vec2& scale, Snapping snapping) {
     Snapped s;
+    const double offset = snapping == Snapping::Midpoint ? 0.0 : 0.5;
 #if defined(__SSE4_1__)
-    if (snapping == Snapping::Midpoint) {
-        // A corner's two coordinates to an instruction, and the extent from
-        // minima and maxima of (u, v) pairs: the scalar code took 70
-        // instructions. The same floors, so the same cells.
-        const __m128d sc = _mm_set_pd(scale.y, scale.x);
-        auto cell = [&](int k) { return _mm_cvttpd_epi32(_mm_floor_pd(_mm_mul_pd(_mm_loadu_pd(&q0.p[k].x), sc))); };
-        const __m128i c01 = _mm_unpacklo_epi64(cell(0), cell(1));  // x0 y0 x1 y1
-        const __m128i c23 = _mm_unpacklo_epi64(cell(2), cell(3));  // x2 y2 x3 y3
-        const __m128i a = _mm_shuffle_epi32(c01, _MM_SHUFFLE(3, 1, 2, 0));  // x0 x1 y0 y1
-        const __m128i b = _mm_shuffle_epi32(c23, _MM_SHUFFLE(3, 1, 2, 0));  // x2 x3 y2 y3
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(s.gx), _mm_unpacklo_epi64(a, b));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(s.gy), _mm_unpackhi_epi64(a, b));
-        __m128i lo = _mm_min_epi32(c01, c23), hi = _mm_max_epi32(c01, c23);
-        lo = _mm_min_epi32(lo, _mm_shuffle_epi32(lo, _MM_SHUFFLE(1, 0, 3, 2)));  // lanes 0, 1: min x, min y
-        hi = _mm_max_epi32(hi, _mm_shuffle_epi32(hi, _MM_SHUFFLE(1, 0, 3, 2)));
-        const __m128i extent = _mm_sub_epi32(hi, lo);
-        s.x0 = _mm_cvtsi128_si32(lo), s.y0 = _mm_extract_epi32(lo, 1);
-        s.w = _mm_cvtsi128_si32(extent), s.h = _mm_extract_epi32(extent, 1);
-        return s;
-    }
-#endif
-    const Quad q = q0.scaled(scale.x, scale.y);
-    if (snapping == Snapping::Midpoint) {
-        for (int k = 0; k < 4; ++k) {
-            s.gx[k] = static_cast<int>(std::floor(q.p[k].x));
-            s.gy[k] = static_cast<int>(std::floor(q.p[k].y));
-        }
-    } else {
-        const Vec2 c = corner_mean(q);
-        for (int k = 0; k < 4; ++k) {
-            s.gx[k] = static_cast<int>(q.p[k].x < c.x ? std::floor(q.p[k].x) : std::ceil(q.p[k].x));
-            s.gy[k] = static_cast<int>(q.p[k].y < c.y ? std::floor(q.p[k].y) : std::ceil(q.p[k].y));
-        }
+    // A corner's two coordinates to an instruction, and the extent from
+    // minima and maxima of (u, v) pairs: the scalar code took 70 instructions.
+    // The same operations, so the same cells.
+    const __m128d sc = _mm_set_pd(scale.y, scale.x), off = _mm_set1_pd(offset);
+    auto cell = [&](int k) {
+        return _mm_cvttpd_epi32(_mm_floor_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(&q0.p[k].x), sc), off)));
+    };
+    const __m128i c01 = _mm_unpacklo_epi64(cell(0), cell(1));  // x0 y0 x1 y1
+    const __m128i c23 = _mm_unpacklo_epi64(cell(2), cell(3));  // x2 y2 x3 y3
+    const __m128i a = _mm_shuffle_epi32(c01, _MM_SHUFFLE(3, 1, 2, 0));  // x0 x1 y0 y1
+    const __m128i b = _mm_shuffle_epi32(c23, _MM_SHUFFLE(3, 1, 2, 0));  // x2 x3 y2 y3
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(s.gx), _mm_unpacklo_epi64(a, b));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(s.gy), _mm_unpackhi_epi64(a, b));
+    __m128i lo = _mm_min_epi32(c01, c23), hi = _mm_max_epi32(c01, c23);
+    lo = _mm_min_epi32(lo, _mm_shuffle_epi32(lo, _MM_SHUFFLE(1, 0, 3, 2)));  // lanes 0, 1: min x, min y
+    hi = _mm_max_epi32(hi, _mm_shuffle_epi32(hi, _MM_SHUFFLE(1, 0, 3, 2)));
+    const __m128i extent = _mm_sub_epi32(hi, lo);
+    s.x0 = _mm_cvtsi128_si32(lo), s.y0 = _mm_extract_epi32(lo, 1);
+    s.w = _mm_cvtsi128_si32(extent), s.h = _mm_extract_epi32(extent, 1);
+#else
+    for (int k = 0; k < 4; ++k) {
+        const double x = q0.p[k].x * scale.x, y = q0.p[k].y * scale.y;
+        s.gx[k] = static_cast<int>(std::floor(x + offset));
+        s.gy[k] = static_cast<int>(std::floor(y + offset));
     }
     s.x0 = std::min({s.gx[0], s.gx[1], s.gx[2], s.gx[3]});
     s.y0 = std::min({s.gy[0], s.gy[1], s.gy[2], s.gy[3]});
     s.w = std::max({s.gx[0], s.gx[1], s.gx[2], s.gx[3]}) - s.x0;
     s.h = std::max({s.gy[0], s.gy[1], s.gy[2], s.gy[3]}) - s.y0;
+#endif
     return s;
 }
 

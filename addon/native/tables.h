@@ -25,7 +25,7 @@ namespace ffmip {
 
 enum class Snapping : uint8_t {
     Midpoint,  // MS: a corner moves to the mid-point of the texel it lies in (a b positions)
-    Integer,   // I: a corner moves to a texel-grid corner, outward from the quad's centre
+    Integer,   // I: a corner moves to the nearest texel-grid corner ((a + 1) (b + 1) positions)
 };
 
 // The window shapes FFM uses for a given M: every a x b with a b = M, a and b

@@ -326,9 +326,8 @@ def snap(qt, snapping: str, a: int, b: int, tie: str = "right_top"):
             gy = [math.ceil(y) - 1 for _, y in qt]
         extra = 1
     else:
-        c = corner_mean(qt)
-        gx = [floor(x) if x < c[0] else math.ceil(x) for x, _ in qt]
-        gy = [floor(y) if y < c[1] else math.ceil(y) for _, y in qt]
+        gx = [floor(x + 0.5) for x, _ in qt]
+        gy = [floor(y + 0.5) for _, y in qt]
         extra = 0
     x0, x1, y0, y1 = min(gx), max(gx), min(gy), max(gy)
     fits = x1 - x0 + extra <= a and y1 - y0 + extra <= b

@@ -50,3 +50,9 @@ def test_float_and_byte_weights_are_close(plane):
 def test_midline_for_thin_footprints_beats_the_tables(plane):
     # filter_modes.py measures how much, on every set and both textures
     assert _rmse(plane, "ffm", M=16, midline_width=1.0) < 0.9 * _rmse(plane, "ffm", M=16)
+
+
+def test_integer_snapping_beats_midpoint_snapping(plane):
+    # the paper: mid-point snapping "is not as accurate as using the integer
+    # positions"; with each corner moved to the nearest grid corner it is not
+    assert _rmse(plane, "ffm", M=16, snapping="integer") < 0.97 * _rmse(plane, "ffm", M=16)

@@ -247,6 +247,23 @@ def test_midpoint_tie_rule_right_and_top(wrap, quad, weights):
     assert np.abs(right_top["color"] - left_bottom["color"]).max() > 0.05
 
 
+@pytest.mark.parametrize("weights", ["float", "byte"])
+@pytest.mark.parametrize("quad,rows,cols", [
+    # level-0 texels of a 16 x 16 texture, all at level 0 in a 4 x 4 window;
+    # the nearest grid corners bound the texels rows x cols
+    ([[1.7, 1.2], [3.2, 1.4], [3.4, 3.4], [1.6, 3.3]], slice(1, 3), slice(2, 3)),  # outward would give 1..4
+    ([[0.5, 0.5], [2.5, 0.5], [2.5, 2.5], [0.5, 2.5]], slice(1, 3), slice(1, 3)),  # half-way: right and top
+    ([[5.4, 6.6], [8.4, 6.6], [8.4, 9.4], [5.4, 9.4]], slice(7, 9), slice(5, 8)),
+])
+def test_integer_snapping_takes_the_nearest_grid_corner(quad, rows, cols, weights):
+    tex = _tie_texture()
+    mip = ffmip.MipMap(tex, "clamp")
+    r = ffmip.filter(mip, _uv(quad, 16, 16)[None], mode="ffm", M=16, snapping="integer", weights=weights)
+    assert r.path[0] == int(P.FFM) and r.level[0] == 0
+    # the snapped quad is a box of whole texels, so every weight is 1 (255)
+    assert r.colors[0, 0] == pytest.approx(tex[rows, cols].mean(), abs=1e-4)
+
+
 def test_nearest_centre_on_a_texel_boundary_takes_the_right_top_texel():
     tex = _tie_texture()
     mip = ffmip.MipMap(tex, "clamp")
