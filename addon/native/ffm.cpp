@@ -167,7 +167,8 @@ const WeightTable& FFMFilter::table(int shape) {
 // max(u/a, v/b) is unimodal in log a, so no other shape does better before the
 // fit step.) With fit, the level then rises until the window holds every
 // snapped corner (a snapped footprint can straddle one texel more than
-// u / 2^level); without it, eq 11's level stands.
+// u / 2^level), or, with I, may start one level finer; without it, eq 11's
+// level stands.
 bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     const Box box = q0.bounds();
     // Guard: a footprint with no extent on an axis has the extent of a tiny
@@ -205,12 +206,18 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
         return true;
     }
     // The finest level at which a candidate's window holds the snapped corners;
-    // the corners are snapped once per level, whatever the shape.
-    for (int l = std::min(level[0], n == 2 ? level[1] : level[0]); l <= top; ++l) {
+    // the corners are snapped once per level, whatever the shape. The search
+    // starts at eq 11's level, where the unsnapped box fits the window, except
+    // that rounding to the nearest grid corner (I) can shrink an extent by up
+    // to a texel, so an I window one level finer may hold the snapped corners.
+    // Never two: the extent doubles a level down and is over a/2 at eq 11's.
+    const int slack = opt_.snapping == Snapping::Integer ? 1 : 0;
+    const int first[2] = {std::max(0, level[0] - slack), std::max(0, level[1] - slack)};
+    for (int l = std::min(first[0], n == 2 ? first[1] : first[0]); l <= top; ++l) {
         const Snapped s = snap(q0, level_scale_[l], opt_.snapping);
         int k = -1;
         for (int c = 0; c < n; ++c)
-            if (level[c] <= l && fits(s, opt_.snapping, shapes_[i0 + c].a, shapes_[i0 + c].b) &&
+            if (first[c] <= l && fits(s, opt_.snapping, shapes_[i0 + c].a, shapes_[i0 + c].b) &&
                 (k < 0 || aspect[c] < aspect[k]))
                 k = c;
         if (k >= 0) {

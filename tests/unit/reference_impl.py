@@ -339,7 +339,8 @@ def plan(levels, q0, M: int, snapping: str, fit: bool, tie: str = "right_top", s
     """FFM's level and shape for the quad q0 (level-0 texel coordinates), per
     ffm.cpp's documented eq 9 rounding: the candidates are the two table shapes
     around eq 8's a = sqrt(M f), f = u / v ("all": every shape, the rule before
-    the speed-ups); each starts at eq 11's level; with fit, the finest level at
+    the speed-ups); each starts at eq 11's level (one below with integer
+    snapping); with fit, the finest level at
     which a candidate's window holds the snapped corners, ties to the aspect
     nearest the bounding box's, then the first candidate; if none fits at the
     top level, any shape that does there. None if none fits."""
@@ -361,10 +362,13 @@ def plan(levels, q0, M: int, snapping: str, fit: bool, tie: str = "right_top", s
     if not fit:
         best = min(cands, key=lambda c: (c[0], c[1]))
         return best[0], best[2], best[3]
-    for l in range(min(c[0] for c in cands), top + 1):
+    # I rounds to the nearest grid corner, which can shrink an extent by up to
+    # a texel: its window may hold the snapped corners one level below eq 11's
+    first = [max(0, c[0] - (snapping == "integer")) for c in cands]
+    for l in range(min(first), top + 1):
         hl, wl = levels[l].shape[:2]
         qt = q0 * [wl / w0, hl / h0]
-        ok = [c for c in cands if c[0] <= l and snap(qt, snapping, c[2], c[3], tie)[4]]
+        ok = [c for c, f in zip(cands, first) if f <= l and snap(qt, snapping, c[2], c[3], tie)[4]]
         if ok:
             best = min(ok, key=lambda c: c[1])
             return l, best[2], best[3]

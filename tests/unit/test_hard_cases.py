@@ -254,6 +254,8 @@ def test_midpoint_tie_rule_right_and_top(wrap, quad, weights):
     ([[1.7, 1.2], [3.2, 1.4], [3.4, 3.4], [1.6, 3.3]], slice(1, 3), slice(2, 3)),  # outward would give 1..4
     ([[0.5, 0.5], [2.5, 0.5], [2.5, 2.5], [0.5, 2.5]], slice(1, 3), slice(1, 3)),  # half-way: right and top
     ([[5.4, 6.6], [8.4, 6.6], [8.4, 9.4], [5.4, 9.4]], slice(7, 9), slice(5, 8)),
+    # 4.2 texels wide: eq 11 asks for level 1, but the nearest corners span 4
+    ([[1.6, 1.6], [5.8, 1.6], [5.8, 5.8], [1.6, 5.8]], slice(2, 6), slice(2, 6)),
 ])
 def test_integer_snapping_takes_the_nearest_grid_corner(quad, rows, cols, weights):
     tex = _tie_texture()
