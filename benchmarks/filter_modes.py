@@ -47,6 +47,7 @@ CONFIGS = [
     ("ffm M=16 box", "ffm", {"M": 16, "collapsed": "box"}),
     ("ffm M=16 midline<1", "ffm", {"M": 16, "midline_width": 1.0}),
     ("ffm M=32", "ffm", {"M": 32}),
+    ("ffm M=32 I", "ffm", {"M": 32, "snapping": "integer"}),
     ("ffm M=64", "ffm", {"M": 64}),
     ("ffm_adaptive M=16", "ffm_adaptive", {"M": 16}),
     ("ffm_exact M=16", "ffm_exact", {"M": 16}),
@@ -155,16 +156,17 @@ def measured(results, tex, fset, cfg, key):
 def summary(results):
     """One line per texture and set: RMSE and time as ratios to trilinear."""
     print("\n### Summary (RMSE on minified pixels and time, as ratios to trilinear in the same run)\n")
-    print("| texture | set | M=8 | M=16 | M=16 box | M=16 midline<1 | M=32 | FA | ffm_exact M=16 | ffm M=16 time "
-          "| midline<1 time | ffm_exact time | trilinear Mpx/s (1 thread) | trilinear 2-thread speed-up |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| texture | set | M=8 | M=16 | M=16 I | M=16 box | M=16 midline<1 | M=32 | M=32 I | FA | ffm_exact M=16 "
+          "| ffm M=16 time | M=16 I time | midline<1 time | ffm_exact time | trilinear Mpx/s (1 thread) "
+          "| trilinear 2-thread speed-up |")
+    print("|---|---|" + "---:|" * 15)
     for tex in results:
         for fset in results[tex]:
             rmse_ratios = [measured(results, tex, fset, c, "rmse_ratio") for c in
-                           ("ffm M=8", "ffm M=16", "ffm M=16 box", "ffm M=16 midline<1", "ffm M=32",
-                            "footprint_assembly", "ffm_exact M=16")]
+                           ("ffm M=8", "ffm M=16", "ffm M=16 I", "ffm M=16 box", "ffm M=16 midline<1", "ffm M=32",
+                            "ffm M=32 I", "footprint_assembly", "ffm_exact M=16")]
             times = [measured(results, tex, fset, c, "time_ratio")
-                     for c in ("ffm M=16", "ffm M=16 midline<1", "ffm_exact M=16")]
+                     for c in ("ffm M=16", "ffm M=16 I", "ffm M=16 midline<1", "ffm_exact M=16")]
             mpx = 1e3 / measured(results, tex, fset, "trilinear", "ns_1")
             sp = measured(results, tex, fset, "trilinear", "thread_speedup")
             cells = [f"{v:.2f}" for v in rmse_ratios + times] + [f"{mpx:.1f}", f"{sp:.2f}"]
@@ -185,12 +187,16 @@ def claims(results):
             tri = measured(results, tex, fset, "trilinear", "rmse")
             fa = measured(results, tex, fset, "footprint_assembly", "rmse")
             r8, r16, r32 = (measured(results, tex, fset, f"ffm M={m}", "rmse") for m in (8, 16, 32))
+            i16, i32 = (measured(results, tex, fset, f"ffm M={m} I", "rmse") for m in (16, 32))
             ex16 = measured(results, tex, fset, "ffm_exact M=16", "rmse")
             row("paper: M=8 sharper than trilinear (RMSE ratio < 1)", tex, fset, r8 / tri, r8 < tri)
             row("paper: M=16 better than trilinear", tex, fset, r16 / tri, r16 < tri)
             row("paper: M=32 equal to footprint assembly (ratio to FA <= 1.1)", tex, fset, r32 / fa, r32 <= 1.1 * fa)
+            row("paper: integer snapping more accurate than mid-point (M=16, I / MS)", tex, fset, i16 / r16, i16 < r16)
             row("target: ffm M=16 <= 0.75x trilinear", tex, fset, r16 / tri, r16 <= 0.75 * tri)
+            row("target: ffm M=16 I <= 0.75x trilinear", tex, fset, i16 / tri, i16 <= 0.75 * tri)
             row("target: ffm M=32 <= 0.55x trilinear", tex, fset, r32 / tri, r32 <= 0.55 * tri)
+            row("target: ffm M=32 I <= 0.55x trilinear", tex, fset, i32 / tri, i32 <= 0.55 * tri)
             row("target: ffm_exact M=16 <= 0.35x trilinear", tex, fset, ex16 / tri, ex16 <= 0.35 * tri)
             t_ex = measured(results, tex, fset, "ffm_exact M=16", "time_ratio")
             row("target: ffm_exact M=16 cost <= 3x trilinear", tex, fset, t_ex, t_ex <= 3)
