@@ -212,12 +212,11 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     // to a texel, so an I window one level finer may hold the snapped corners.
     // Never two: the extent doubles a level down and is over a/2 at eq 11's.
     const int slack = opt_.snapping == Snapping::Integer ? 1 : 0;
-    const int first[2] = {std::max(0, level[0] - slack), std::max(0, level[1] - slack)};
-    for (int l = std::min(first[0], n == 2 ? first[1] : first[0]); l <= top; ++l) {
+    for (int l = std::max(0, std::min(level[0], n == 2 ? level[1] : level[0]) - slack); l <= top; ++l) {
         const Snapped s = snap(q0, level_scale_[l], opt_.snapping);
         int k = -1;
         for (int c = 0; c < n; ++c)
-            if (first[c] <= l && fits(s, opt_.snapping, shapes_[i0 + c].a, shapes_[i0 + c].b) &&
+            if (level[c] <= l + slack && fits(s, opt_.snapping, shapes_[i0 + c].a, shapes_[i0 + c].b) &&
                 (k < 0 || aspect[c] < aspect[k]))
                 k = c;
         if (k >= 0) {
