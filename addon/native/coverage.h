@@ -72,11 +72,21 @@ inline double polygon_area(const Vec2* v, int n) { return 0.5 * std::fabs(signed
 // nothing. Cell values end in [0, 1] (fraction of the cell covered).
 class CoverageGrid {
   public:
-    // storage is reused between pixels to keep allocation off the hot path.
-    CoverageGrid(int x0, int y0, int w, int h, std::vector<double>& storage)
-        : x0_(x0), y0_(y0), w_(w), h_(h), acc_(storage) {
-        acc_.assign(static_cast<size_t>(w + 1) * h, 0.0);
+    CoverageGrid(int x0, int y0, int w, int h) : x0_(x0), y0_(y0), w_(w), h_(h) {
+        // Windows up to kInline accumulators live in the object: that is every
+        // table and every ffm_exact window below the top level ((a + 1) (b + 1)
+        // cells, 102 accumulators at most). A thread-local vector, reused
+        // between pixels, cost ffm_exact about 70 instructions a pixel in its
+        // look-up and fill.
+        const size_t n = static_cast<size_t>(w + 1) * h;
+        if (n > kInline) {
+            heap_.resize(n);
+            acc_ = heap_.data();
+        }
+        std::fill_n(acc_, n, 0.0);
     }
+    CoverageGrid(const CoverageGrid&) = delete;
+    CoverageGrid& operator=(const CoverageGrid&) = delete;
 
     // Adds a closed polygon of n vertices; orientation does not matter.
     void add_polygon(const Vec2* v, int n) {
@@ -118,8 +128,11 @@ class CoverageGrid {
         });
     }
 
+    static constexpr size_t kInline = 128;
     int x0_, y0_, w_, h_;
-    std::vector<double>& acc_;
+    double inline_[kInline];
+    std::vector<double> heap_;
+    double* acc_ = inline_;  // (w + 1) x h: a spare column takes what runs off the right
 };
 
 // ---- Quad regions --------------------------------------------------------------

@@ -623,8 +623,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     // more cells than a window should; trilinear's top level stands in.
     if (static_cast<int64_t>(w) * h > 4096) return level_fallback(mip_, fp);
 
-    thread_local std::vector<double> storage;
-    CoverageGrid grid(x0, y0, w, h, storage);
+    CoverageGrid grid(x0, y0, w, h);
     for (int l = 0; l < region.loops; ++l) grid.add_polygon(region.v[l], region.count[l]);
     grid.finish();
 

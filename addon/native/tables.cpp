@@ -32,7 +32,6 @@ WeightTable build_table(const TableSpec& spec) {
     if (n > kMaxPositions) throw std::invalid_argument("table has more snap positions than triple_index() covers");
     t.triangles = static_cast<int64_t>(n) * (n - 1) * (n - 2) / 6;
     t.weights.assign(static_cast<size_t>(t.triangles) * spec.M, 0.f);
-    std::vector<double> storage;
     for (int k = 2; k < n; ++k)
         for (int j = 1; j < k; ++j)
             for (int i = 0; i < j; ++i) {
@@ -40,7 +39,7 @@ WeightTable build_table(const TableSpec& spec) {
                 // Collinear corners cover nothing: leave exact zeros rather than
                 // the accumulation's rounding noise (positions are exact halves).
                 if (cross(tri[1] - tri[0], tri[2] - tri[0]) == 0) continue;
-                CoverageGrid grid(0, 0, spec.a, spec.b, storage);
+                CoverageGrid grid(0, 0, spec.a, spec.b);
                 grid.add_polygon(tri, 3);
                 grid.finish();
                 float* w = &t.weights[static_cast<size_t>(triple_index(i, j, k)) * spec.M];

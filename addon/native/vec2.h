@@ -88,6 +88,23 @@ struct Quad {
 // gives the same result, so a computation on it is bit-identical for all.
 inline Quad canonical(const Quad& q) {
     auto corner = [&](int start, int dir, int k) { return q.p[(start + dir * k + 8) % 4]; };
+    auto relabelled = [&](int start, int dir) {
+        Quad r;
+        for (int k = 0; k < 4; ++k) r.p[k] = corner(start, dir, k);
+        return r;
+    };
+    // Where one corner is smaller than the other three and its neighbours
+    // differ, the smallest sequence starts there and goes on to the smaller
+    // neighbour: six comparisons instead of the search below (about 200
+    // instructions), and the same labelling.
+    int s = 0;
+    for (int k = 1; k < 4; ++k)
+        if (lex_less(q.p[k], q.p[s])) s = k;
+    const Vec2 next = q.p[(s + 1) % 4], prev = q.p[(s + 3) % 4];
+    if (lex_less(q.p[s], next) && lex_less(q.p[s], prev) && lex_less(q.p[s], q.p[(s + 2) % 4])) {
+        if (lex_less(next, prev)) return relabelled(s, 1);
+        if (lex_less(prev, next)) return relabelled(s, -1);
+    }
     int best_start = 0, best_dir = 1;
     for (int start = 0; start < 4; ++start)
         for (int dir = -1; dir <= 1; dir += 2)
@@ -99,14 +116,12 @@ inline Quad canonical(const Quad& q) {
                 }
                 if (lex_less(b, c)) break;
             }
-    Quad r;
-    for (int k = 0; k < 4; ++k) r.p[k] = corner(best_start, best_dir, k);
-    return r;
+    return relabelled(best_start, best_dir);
 }
 
 // The mean of the corners, summed in sorted order on each axis so that it is
-// bit-identical for any starting corner or orientation (comparisons against
-// it, like integer snapping's, must not depend on labels).
+// bit-identical for any starting corner or orientation (the pixel centre's
+// stand-in and the reference's anchor must not depend on labels).
 inline Vec2 corner_mean(const Quad& q) {
     auto mean4 = [](double a, double b, double c, double d) {
         if (a > b) std::swap(a, b);
