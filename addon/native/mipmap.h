@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "color.h"
+#include "huge_pages.h"
 
 namespace ffmip {
 
@@ -44,7 +45,7 @@ inline bool wrap_index(int& i, int n, Wrap wrap) {
 
 struct Level {
     int width = 0, height = 0;
-    std::vector<Color4> texels;  // row-major, row 0 at v = 0
+    std::vector<Color4, HugePageAllocator<Color4>> texels;  // row-major, row 0 at v = 0
 
     const Color4& at(int i, int j) const { return texels[static_cast<size_t>(j) * width + i]; }
     // Whether the w x h texels whose lower-left is (i, j) all lie inside.

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -58,3 +60,13 @@ def test_both_timing_orders_time_every_config_on_one_and_all_threads(monkeypatch
     n = len(filter_modes.CONFIGS)
     assert [m for m, _ in orders["per-mode"][:4]] == [filter_modes.CONFIGS[0][1]] * 4
     assert len(orders["per-mode"]) == 4 * n
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="huge pages are requested on Linux only")
+def test_huge_pages_benchmark_runs():
+    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "huge_pages.py"), "--size", "512",
+                          "--footprints", "100", "--repeats", "1", "--rounds", "1"],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    rows = [line for line in run.stdout.splitlines() if line.startswith("| ffm") or line.startswith("| trilinear")]
+    assert len(rows) == 9, run.stdout
