@@ -50,6 +50,7 @@ CONFIGS = [
     ("ffm M=32 I", "ffm", {"M": 32, "snapping": "integer"}),
     ("ffm M=64", "ffm", {"M": 64}),
     ("ffm_adaptive M=16", "ffm_adaptive", {"M": 16}),
+    ("ffm_adaptive M=16 I", "ffm_adaptive", {"M": 16, "snapping": "integer"}),
     ("ffm_exact M=16", "ffm_exact", {"M": 16}),
     ("ffm_exact M=16 fit", "ffm_exact", {"M": 16, "exact_window": "fit"}),
     ("ffm_exact M=32", "ffm_exact", {"M": 32}),
