@@ -210,7 +210,7 @@ def filter(
         M: FFM texels per window: 8, 16, 32 or 64 (ffm, ffm_adaptive, ffm_exact).
         snapping: FFM corner snapping, "midpoint" (MS: the mid-point of the
             texel a corner lies in) or "integer" (I: the nearest texel-grid
-            corner; more accurate, as the paper says, at 2-4x MS's table size).
+            corner; more accurate, as the paper says, at 2-8x MS's table size).
         threads: worker threads at most, 0 = all cores; a small batch takes
             fewer (each gets at least about 0.1 ms of work). Results are
             bit-identical for any count.

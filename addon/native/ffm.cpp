@@ -65,10 +65,10 @@ Snapped snap(const Quad& q0, const Vec2& scale, Snapping snapping) {
     s.x0 = _mm_cvtsi128_si32(lo), s.y0 = _mm_extract_epi32(lo, 1);
     s.w = _mm_cvtsi128_si32(extent), s.h = _mm_extract_epi32(extent, 1);
 #else
+    const Quad q = q0.scaled(scale.x, scale.y);
     for (int k = 0; k < 4; ++k) {
-        const double x = q0.p[k].x * scale.x, y = q0.p[k].y * scale.y;
-        s.gx[k] = static_cast<int>(std::floor(x + offset));
-        s.gy[k] = static_cast<int>(std::floor(y + offset));
+        s.gx[k] = static_cast<int>(std::floor(q.p[k].x + offset));
+        s.gy[k] = static_cast<int>(std::floor(q.p[k].y + offset));
     }
     s.x0 = std::min({s.gx[0], s.gx[1], s.gx[2], s.gx[3]});
     s.y0 = std::min({s.gy[0], s.gy[1], s.gy[2], s.gy[3]});
