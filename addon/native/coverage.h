@@ -23,30 +23,35 @@ namespace ffmip {
 // can occur where the segment touches a grid line; they carry no area.
 template <class Piece>
 void walk_segment(Vec2 p, Vec2 q, Piece&& piece) {
-    const double dx = q.x - p.x, dy = q.y - p.y;
     int i = static_cast<int>(std::floor(p.x)), j = static_cast<int>(std::floor(p.y));
     const int i_end = static_cast<int>(std::floor(q.x)), j_end = static_cast<int>(std::floor(q.y));
-    const int si = dx > 0 ? 1 : -1, sj = dy > 0 ? 1 : -1;
-    constexpr double inf = std::numeric_limits<double>::infinity();
-    // Parameter t of the next vertical and horizontal grid-line crossing.
-    double tx = dx != 0 ? ((dx > 0 ? i + 1 : i) - p.x) / dx : inf;
-    double ty = dy != 0 ? ((dy > 0 ? j + 1 : j) - p.y) / dy : inf;
-    const double step_x = dx != 0 ? 1.0 / std::fabs(dx) : inf;
-    const double step_y = dy != 0 ? 1.0 / std::fabs(dy) : inf;
     int crossings = std::abs(i_end - i) + std::abs(j_end - j);
     Vec2 a = p;
-    while (crossings-- > 0) {
-        const bool cross_x = tx <= ty;
-        const double t = std::min(cross_x ? tx : ty, 1.0);
-        const Vec2 b{p.x + dx * t, p.y + dy * t};
-        piece(i, j, a, b);
-        a = b;
-        if (cross_x) {
-            i += si;
-            tx += step_x;
-        } else {
-            j += sj;
-            ty += step_y;
+    // A segment in one cell, as many of FFM's collapsed midlines and of the
+    // tables' short edges are, is its one piece: no crossing parameters and
+    // their four divisions.
+    if (crossings > 0) {
+        const double dx = q.x - p.x, dy = q.y - p.y;
+        const int si = dx > 0 ? 1 : -1, sj = dy > 0 ? 1 : -1;
+        constexpr double inf = std::numeric_limits<double>::infinity();
+        // Parameter t of the next vertical and horizontal grid-line crossing.
+        double tx = dx != 0 ? ((dx > 0 ? i + 1 : i) - p.x) / dx : inf;
+        double ty = dy != 0 ? ((dy > 0 ? j + 1 : j) - p.y) / dy : inf;
+        const double step_x = dx != 0 ? 1.0 / std::fabs(dx) : inf;
+        const double step_y = dy != 0 ? 1.0 / std::fabs(dy) : inf;
+        while (crossings-- > 0) {
+            const bool cross_x = tx <= ty;
+            const double t = std::min(cross_x ? tx : ty, 1.0);
+            const Vec2 b{p.x + dx * t, p.y + dy * t};
+            piece(i, j, a, b);
+            a = b;
+            if (cross_x) {
+                i += si;
+                tx += step_x;
+            } else {
+                j += sj;
+                ty += step_y;
+            }
         }
     }
     piece(i, j, a, q);
