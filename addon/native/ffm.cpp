@@ -97,8 +97,7 @@ void place(const Snapped& s, Snapping snapping, FFMFilter::Plan& p) {
         pos[k] = gx[k] + gy[k] * gw;
     }
     std::memcpy(p.gx, gx, sizeof gx), std::memcpy(p.gy, gy, sizeof gy), std::memcpy(p.pos, pos, sizeof pos);
-    // Grid corners bound texels: n + 1 corner positions span n texels.
-    p.span[0] = std::max(0, s.w + extra - 1), p.span[1] = std::max(0, s.h + extra - 1);
+    p.extent[0] = s.w, p.extent[1] = s.h;
 }
 
 // The two triangles of the snapped quad c[0..3] (grid coordinates), as corner
@@ -385,11 +384,22 @@ bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, con
     }
 }
 
-// The box over the texels the snapped corners span (Collapsed::Box).
-Color4 span_box(const MipMap& mip, const FFMFilter::Plan& p) {
-    WeightedMean mean(mip.texel(p.level, p.x0, p.y0));
-    for (int y = 0; y <= p.span[1]; ++y)
-        for (int x = 0; x <= p.span[0]; ++x) mean.add(mip.texel(p.level, p.x0 + x, p.y0 + y), 1.f);
+// The texels the snapped corners span, from the window's lower-left: w + 1
+// by h + 1. Grid corners (I) bound texels, so n + 1 corner positions span n
+// texels; texel mid-points (MS) stand for their texels.
+struct Box2i {
+    int x0, y0, w, h;
+};
+Box2i texel_span(const FFMFilter::Plan& p, Snapping snapping) {
+    const int extra = snapping == Snapping::Midpoint ? 1 : 0;
+    return {p.x0, p.y0, std::max(0, p.extent[0] + extra - 1), std::max(0, p.extent[1] + extra - 1)};
+}
+
+// The box over the texels of span at level l (Collapsed::Box).
+Color4 span_box(const MipMap& mip, int l, const Box2i& span) {
+    WeightedMean mean(mip.texel(l, span.x0, span.y0));
+    for (int y = 0; y <= span.h; ++y)
+        for (int x = 0; x <= span.w; ++x) mean.add(mip.texel(l, span.x0 + x, span.y0 + y), 1.f);
     return mean.mean();
 }
 
@@ -480,17 +490,21 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     }
     Sample r;
     r.level = static_cast<float>(p.level);
+    // Corners snapped onto one grid row or column have no area, and take the
+    // collapsed path at once, without split()'s areas: a needle narrower than
+    // a texel of its level, as most collapsed footprints are, snaps so.
+    const bool one_line = p.extent[0] == 0 || p.extent[1] == 0;
     // Every corner in one texel (midpoint snapping): the quad collapses onto
     // that texel's centre, and its midline or box mean is that texel, so it is
     // read at once. A sixth of the grazing plane's pixels, mostly magnified.
-    if (opt_.snapping == Snapping::Midpoint && p.span[0] == 0 && p.span[1] == 0) {
+    if (one_line && opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
         r.color = mip_.texel(p.level, p.x0, p.y0);
         r.texels = 1;
         r.path = Path::FFMCollapsed;
         return r;
     }
     int tri[2][3];
-    const bool has_area = split(p, tri);
+    const bool has_area = !one_line && split(p, tri);
     r.texels = opt_.M;
     r.path = Path::FFM;
     if (has_area) {
@@ -506,8 +520,9 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     }
     // Snapping took all the area (or, with byte weights, rounded it away).
     if (opt_.collapsed == Collapsed::Box) {
-        r.color = span_box(mip_, p);
-        r.texels = (p.span[0] + 1) * (p.span[1] + 1);
+        const Box2i span = texel_span(p, opt_.snapping);
+        r.color = span_box(mip_, p.level, span);
+        r.texels = (span.w + 1) * (span.h + 1);
         r.path = Path::FFMCollapsed;
         return r;
     }

@@ -65,7 +65,7 @@ class FFMFilter {
         int x0 = 0, y0 = 0; // window's lower-left texel in the level
         int gx[4] = {}, gy[4] = {};  // snapped corners in window grid coordinates
         int pos[4] = {};    // snap position of each corner (TableSpec numbering)
-        int span[2] = {};   // window texels the snapped corners span, minus one
+        int extent[2] = {}; // grid positions the snapped corners span along u, v, minus one
     };
 
     // FFM as the paper describes it, in two steps: prepare() plans a pixel and
