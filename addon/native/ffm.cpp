@@ -114,7 +114,9 @@ bool split(const FFMFilter::Plan& p, int tri[2][3]) {
         return (x(j) - x(i)) * (y(k) - y(i)) - (x(k) - x(i)) * (y(j) - y(i));
     };
     auto same_side = [](int s, int t) { return (s > 0 && t > 0) || (s < 0 && t < 0); };
-    const int a012 = area2(0, 1, 2), a023 = area2(0, 2, 3), a123 = area2(1, 2, 3), a130 = area2(1, 3, 0);
+    // Either diagonal's two halves sum to the quad's signed area, twice over
+    // (shoelace), so three cross products give all four halves, exactly.
+    const int a012 = area2(0, 1, 2), a023 = area2(0, 2, 3), a123 = area2(1, 2, 3), a130 = a012 + a023 - a123;
     const bool ok02 = same_side(a012, a023);
     const bool ok13 = same_side(a123, a130);
     bool use02;
