@@ -417,7 +417,10 @@ struct Midline {
     double length2;        // squared length
 
     explicit Midline(const Quad& q) {
-        const Vec2* p = q.p;
+        // Corners into locals first: the members written below could alias q
+        // for all the compiler knows, which made it spill and reload them.
+        Vec2 p[4];
+        std::memcpy(p, q.p, sizeof p);
         // Mid-points as (a + b) / 2 and differences of them: the same bits
         // whichever corner comes first, and only negated by a change of orientation.
         const Vec2 m01 = (p[0] + p[1]) * 0.5, m23 = (p[2] + p[3]) * 0.5;
@@ -428,12 +431,15 @@ struct Midline {
         const bool first = len1 != len2 ? len1 > len2 : segment_less(m01, m23, m12, m30);
         // The chosen bimedian's ends in sorted order; edge_a holds the end it
         // started from (the mid-point of p0 p1, or of p1 p2).
-        from = first ? m01 : m12, to = first ? m23 : m30;
-        const bool swapped = lex_less(to, from);
-        if (swapped) std::swap(from, to);
-        const Vec2 d = to - from;
-        length2 = dot(d, d);
+        Vec2 a = first ? m01 : m12, b = first ? m23 : m30;
+        const bool swapped = lex_less(b, a);
+        if (swapped) std::swap(a, b);
+        // b - a is the chosen difference or its negation, exactly, and so is
+        // its squared length.
+        const Vec2 d = b - a;
         const Vec2 edge_a = first ? p[1] - p[0] : p[2] - p[1], edge_b = first ? p[3] - p[2] : p[0] - p[3];
+        from = a, to = b;
+        length2 = first ? len1 : len2;
         w_from = std::fabs(cross(swapped ? edge_b : edge_a, d));
         w_to = std::fabs(cross(swapped ? edge_a : edge_b, d));
     }
