@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -70,3 +71,26 @@ def test_huge_pages_benchmark_runs():
     assert run.returncode == 0, run.stderr[-2000:]
     rows = [line for line in run.stdout.splitlines() if line.startswith("| ffm") or line.startswith("| trilinear")]
     assert len(rows) == 9, run.stdout
+
+
+def test_same_bits_finds_no_difference_between_two_runs_and_names_a_changed_config(tmp_path):
+    """same_bits.py save is deterministic (two runs compare equal, exit 0),
+    and compare reports a changed array under its config and exits 1."""
+    script = str(ROOT / "benchmarks" / "same_bits.py")
+    files = [tmp_path / "a.npz", tmp_path / "b.npz"]
+    for f in files:
+        run = subprocess.run([sys.executable, script, "save", str(f), "--size", "16", "--footprints", "40",
+                              "--sets", "isotropic,aniso_16"], capture_output=True, text=True, timeout=600)
+        assert run.returncode == 0, run.stderr[-2000:]
+    same = subprocess.run([sys.executable, script, "compare", *map(str, files)], capture_output=True, text=True)
+    assert same.returncode == 0 and " 0 differ" in same.stdout, same.stdout
+
+    with np.load(files[1]) as f:
+        arrays = {k: f[k] for k in f.files}
+    key = next(k for k in arrays if "/ffm snapping=integer/" in k and k.endswith("/colors"))
+    arrays[key] = arrays[key].copy()
+    arrays[key].flat[0] = np.nextafter(arrays[key].flat[0], np.float32(2))  # one bit
+    np.savez(files[1], **arrays)
+    changed = subprocess.run([sys.executable, script, "compare", *map(str, files)], capture_output=True, text=True)
+    assert changed.returncode == 1
+    assert " 1 differ" in changed.stdout and "ffm snapping=integer: 1" in changed.stdout, changed.stdout

@@ -1,0 +1,117 @@
+"""Whether two builds filter to the same bits: every mode's outputs, saved and compared.
+
+A speed change that should not change results is checked by saving the
+outputs of the build before it and of the build after it, and comparing the
+two files: every array must match to the bit. The outputs cover every mode
+(and the FFM options that take other code paths) on two small textures with
+1, 3 and 4 channels, under each wrap mode, over the standard footprint sets,
+moved and scaled so that they cross the texture's edges and wrap seams.
+
+    python benchmarks/same_bits.py save before.npz       # with the old build installed
+    python benchmarks/same_bits.py save after.npz        # with the new one
+    python benchmarks/same_bits.py compare before.npz after.npz
+
+`compare` prints how many arrays differ, by configuration, and exits with 1
+where any does. Colours, levels, texel counts and paths are all compared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+
+import numpy as np
+
+# Every mode, and the FFM options that take code paths of their own.
+CONFIGS = [
+    ("nearest", {}),
+    ("bilinear", {}),
+    ("trilinear", {}),
+    ("footprint_assembly", {}),
+    ("ewa", {}),
+    ("supersample", {}),
+    ("reference", {}),
+    ("ffm", {}),
+    ("ffm", {"weights": "float"}),
+    ("ffm", {"snapping": "integer"}),
+    ("ffm", {"midline_width": 1.0}),
+    ("ffm", {"collapsed": "box"}),
+    ("ffm", {"M": 8}),
+    ("ffm", {"M": 64, "snapping": "integer"}),
+    ("ffm_adaptive", {}),
+    ("ffm_adaptive", {"midline_width": 0.5}),
+    ("ffm_exact", {}),
+    ("ffm_exact", {"exact_window": "fit", "M": 8}),
+]
+FIELDS = ("colors", "level", "texels", "path")
+
+
+def config_name(mode: str, options: dict) -> str:
+    return " ".join([mode] + [f"{k}={v}" for k, v in sorted(options.items())])
+
+
+def outputs(size: int, footprints: int, set_names: list[str] | None = None) -> dict[str, np.ndarray]:
+    """Every config's outputs on a size x size texture over the standard sets
+    (all, or those named; the random ones have `footprints` quads each),
+    keyed "texture/channels/wrap/set/config/field"."""
+    import ffmip
+    from ffmip import synthetic
+
+    sets = synthetic.standard_sets(size, n=footprints)
+    if set_names:
+        sets = {name: sets[name] for name in set_names}
+    out = {}
+    for texture in ("value_noise", "checkerboard"):
+        for channels in (4, 3, 1):
+            texels = getattr(synthetic, texture)(size, channels=channels)
+            for wrap in ("repeat", "clamp", "black"):
+                mip = ffmip.MipMap(texels, wrap=wrap)
+                for set_name, quads in sets.items():
+                    # Four periods wide and shifted off the origin: footprints
+                    # cross the edges and the repeat seams.
+                    moved = quads * 4 - 1.3
+                    for mode, options in CONFIGS:
+                        result = ffmip.filter(mip, moved, mode, threads=2, **options)
+                        key = f"{texture}/{channels}/{wrap}/{set_name}/{config_name(mode, options)}"
+                        for field in FIELDS:
+                            out[f"{key}/{field}"] = getattr(result, field)
+    return out
+
+
+def compare(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> list[str]:
+    """Keys whose arrays differ in any bit (NaN equal to NaN), or that one side lacks."""
+    keys = sorted(set(a) | set(b))
+    return [k for k in keys if k not in a or k not in b or not np.array_equal(a[k], b[k], equal_nan=True)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    save = sub.add_parser("save", help="filter with the installed build and save every output")
+    save.add_argument("out")
+    save.add_argument("--size", type=int, default=96, help="texture size in texels (default 96)")
+    save.add_argument("--footprints", type=int, default=2000, help="footprints per random set (default 2000)")
+    save.add_argument("--sets", default="", help="comma-separated standard sets (default: all)")
+    cmp = sub.add_parser("compare", help="compare two saved files to the bit")
+    cmp.add_argument("a")
+    cmp.add_argument("b")
+    args = parser.parse_args(argv)
+
+    if args.command == "save":
+        out = outputs(args.size, args.footprints, [name for name in args.sets.split(",") if name])
+        np.savez_compressed(args.out, **out)
+        print(f"{len(out)} arrays saved to {args.out}")
+        return 0
+    with np.load(args.a) as fa, np.load(args.b) as fb:
+        a = {k: fa[k] for k in fa.files}
+        b = {k: fb[k] for k in fb.files}
+    bad = compare(a, b)
+    print(f"{len(set(a) | set(b))} arrays; {len(bad)} differ")
+    for config, count in sorted(Counter(k.rsplit("/", 1)[0].split("/", 4)[4] for k in bad).items()):
+        print(f"  {config}: {count}")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
