@@ -458,7 +458,13 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, Path path) {
     Sample r;
     r.level = static_cast<float>(l);
     r.path = path;
-    const Color4 anchor = mip.texel(l, static_cast<int>(std::floor(m.from.x)), static_cast<int>(std::floor(m.from.y)));
+    const Vec2 from = m.from, to = m.to, d = to - from;
+    // Inside the level the texels are read in place, else with the wrap rules.
+    const Level& lv = mip.level(l);
+    const bool inside = std::min(from.x, to.x) >= 0 && std::min(from.y, to.y) >= 0 &&
+                        std::max(from.x, to.x) < lv.width && std::max(from.y, to.y) < lv.height;
+    const int i0 = static_cast<int>(std::floor(from.x)), j0 = static_cast<int>(std::floor(from.y));
+    const Color4 anchor = inside ? lv.at(i0, j0) : mip.texel(l, i0, j0);
     r.color = anchor;
     r.texels = 1;
     if (!(m.length2 > 0)) return r;
@@ -468,10 +474,6 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, Path path) {
     const double widths = m.w_from + m.w_to;
     const bool flat = !(widths > 0);
     const double w_from = flat ? 0.5 : m.w_from / widths, w_to = flat ? 0.5 : m.w_to / widths;
-    const Vec2 from = m.from, to = m.to, d = to - from;
-    const Level& lv = mip.level(l);
-    const bool inside = std::min(from.x, to.x) >= 0 && std::min(from.y, to.y) >= 0 &&
-                        std::max(from.x, to.x) < lv.width && std::max(from.y, to.y) < lv.height;
     const double inv_length2 = 1 / m.length2;
     WeightedMean mean(anchor);
     r.texels = 0;
