@@ -64,6 +64,11 @@ class MipMap:
 
     Odd sizes reduce to ceil(n/2) texels per axis with exact area weights,
     down to 1x1 (see ``addon/native/mipmap.h``).
+
+    Memory: every texel is held as four float32 lanes (16 bytes) whatever C,
+    so that each filter reads a texel in one vector load; a one-channel
+    texture takes four times its own float32 size. Levels 1 and up add about
+    a third more once a mode that reads them first runs.
     """
 
     def __init__(self, texels, wrap: str = "repeat", *, wrap_u: str | None = None, wrap_v: str | None = None):
