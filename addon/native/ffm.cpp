@@ -79,15 +79,13 @@ Snapped snap(const Quad& q0, const Vec2& scale, Snapping snapping) {
 }
 
 // Whether an a x b window anchored at the extent's lower-left holds every
-// snapped corner: positions run 0..a-1 (midpoint) or 0..a (integer) along u.
+// snapped corner: the extent spans no more than the window's snap positions.
 bool fits(const Snapped& s, Snapping snapping, int a, int b) {
-    const int extra = snapping == Snapping::Midpoint ? 1 : 0;
-    return s.w + extra <= a && s.h + extra <= b;
+    return s.w < snap_positions(a, snapping) && s.h < snap_positions(b, snapping);
 }
 
 void place(const Snapped& s, Snapping snapping, FFMFilter::Plan& p) {
-    const int extra = snapping == Snapping::Midpoint ? 1 : 0;
-    const int gw = p.a + 1 - extra;
+    const int gw = snap_positions(p.a, snapping);
     p.x0 = s.x0, p.y0 = s.y0;
     // Into locals first: stores through p could alias s, which kept the
     // compiler from treating the four corners at once.
@@ -387,14 +385,14 @@ bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, con
 }
 
 // The texels the snapped corners span, from the window's lower-left: w + 1
-// by h + 1. Grid corners (I) bound texels, so n + 1 corner positions span n
-// texels; texel mid-points (MS) stand for their texels.
+// by h + 1. Texel mid-points (MS) stand for their texels; grid corners (I)
+// bound them, so n + 1 positions span n texels (and one position, one texel).
 struct Box2i {
     int x0, y0, w, h;
 };
 Box2i texel_span(const FFMFilter::Plan& p, Snapping snapping) {
-    const int extra = snapping == Snapping::Midpoint ? 1 : 0;
-    return {p.x0, p.y0, std::max(0, p.extent[0] + extra - 1), std::max(0, p.extent[1] + extra - 1)};
+    const int surplus = snap_positions(1, snapping) - 1;  // positions beyond the texels on an axis
+    return {p.x0, p.y0, std::max(0, p.extent[0] - surplus), std::max(0, p.extent[1] - surplus)};
 }
 
 // The box over the texels of span at level l (Collapsed::Box).
@@ -419,8 +417,8 @@ struct Midline {
     explicit Midline(const Quad& q) {
         // Corners into locals first: the members written below could alias q
         // for all the compiler knows, which made it spill and reload them.
-        Vec2 p[4];
-        std::memcpy(p, q.p, sizeof p);
+        const Quad corners = q;
+        const Vec2* p = corners.p;
         // Mid-points as (a + b) / 2 and differences of them: the same bits
         // whichever corner comes first, and only negated by a change of orientation.
         const Vec2 m01 = (p[0] + p[1]) * 0.5, m23 = (p[2] + p[3]) * 0.5;
@@ -507,7 +505,7 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     // Every corner in one texel (midpoint snapping): the quad collapses onto
     // that texel's centre, and its midline or box mean is that texel, so it is
     // read at once. A sixth of the grazing plane's pixels, mostly magnified.
-    if (one_line && opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
+    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
         r.color = mip_.texel(p.level, p.x0, p.y0);
         r.texels = 1;
         r.path = Path::FFMCollapsed;

@@ -34,13 +34,17 @@ enum class Snapping : uint8_t {
 std::vector<std::pair<int, int>> window_shapes(int M);
 bool valid_M(int M);  // 8, 16, 32, 64
 
+// Snap positions along an axis of n window texels: their n mid-points (MS),
+// or the n + 1 grid lines that bound them (I).
+inline int snap_positions(int n, Snapping snapping) { return snapping == Snapping::Midpoint ? n : n + 1; }
+
 struct TableSpec {
     int M = 16;
     Snapping snapping = Snapping::Midpoint;
     int a = 4, b = 4;  // window in texels along u and v
 
-    int grid_w() const { return snapping == Snapping::Midpoint ? a : a + 1; }
-    int grid_h() const { return snapping == Snapping::Midpoint ? b : b + 1; }
+    int grid_w() const { return snap_positions(a, snapping); }
+    int grid_h() const { return snap_positions(b, snapping); }
     int positions() const { return grid_w() * grid_h(); }
     // Snap position p in window texel units.
     Vec2 position(int p) const {
