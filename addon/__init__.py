@@ -9,6 +9,7 @@ from ._native import Path
 from .api import MODES, TEXEL_LIMIT, FilterResult, MipMap, filter, paper_premise
 from .cache import clear_table_memory, set_cache_directory, table_cache_stats
 from .tables import table_sizes
+from .workers import set_worker_spin, worker_spin
 
 from ._version import __version__
 
@@ -22,8 +23,10 @@ __all__ = [
     "filter",
     "paper_premise",
     "set_cache_directory",
+    "set_worker_spin",
     "table_cache_stats",
     "table_sizes",
+    "worker_spin",
 ]
 
 

@@ -2,12 +2,16 @@
 
 For each mode and footprint set the calls alternate between one thread and
 two, and the script prints the medians: the speed-up (one thread's wall time
-over two threads') and the CPU-time ratio (two threads' process CPU time over
-one thread's). A CPU-time ratio near 1 means the two threads do the same work
-as one; above 1, they slow each other down (cache lines passing between the
-cores, shared caches). What the speed-up loses beyond that is time a thread
-waits: for the second thread to wake, or for the other to finish. A second
-table times calls of growing size, where that wait shows as a fixed cost.
+over two threads'), with the worker threads polling for the next call between
+calls (ffmip.worker_spin(), the default) and with them sleeping at once
+(set_worker_spin(0)), and the CPU-time ratio (two threads' process CPU time
+over one thread's, measured with sleeping workers: a polling worker's CPU time
+would land in the calls that follow). A CPU-time ratio near 1 means the two
+threads do the same work as one; above 1, they slow each other down (cache
+lines passing between the cores, shared caches). What the speed-up loses
+beyond that is time a thread waits: for the second thread to wake, or for the
+other to finish. A second table times calls of growing size, where that wait
+shows as a fixed cost.
 
     python benchmarks/threads.py [--footprints 20000] [--repeats 15]
 
@@ -29,10 +33,14 @@ import ffmip
 from ffmip import synthetic
 
 MODES = [("trilinear", {}), ("ffm", {"M": 16}), ("ffm_exact", {"M": 16})]
+DEFAULT_SPIN = ffmip.worker_spin()
 
 
-def alternate(mip, quads, mode, kw, repeats):
-    """Median wall and CPU seconds of calls on one and on two threads, taken in turn."""
+def alternate(mip, quads, mode, kw, repeats, spin):
+    """Median wall and CPU seconds of calls on one and on two threads, taken in
+    turn, with the workers polling for `spin` seconds between calls."""
+    ffmip.set_worker_spin(spin)
+    time.sleep(2 * DEFAULT_SPIN)  # a worker still polling under the old setting stops
     wall = {1: [], 2: []}
     cpu = {1: [], 2: []}
     ffmip.filter(mip, quads[:64], mode, **kw)  # builds the tables and the pyramid
@@ -57,28 +65,35 @@ def main() -> int:
 
     mip = ffmip.MipMap(synthetic.value_noise(1024))
     sets = synthetic.standard_sets(1024, n=args.footprints)
+    spin_ms = DEFAULT_SPIN * 1e3
     print(f"# ffmip {ffmip.__version__}: two threads against one (value noise 1024², medians of {args.repeats})\n")
-    print("| mode | set | ns/px 1 thread | ns/px 2 threads | speed-up | CPU time 2 threads / 1 |")
-    print("|---|---|---:|---:|---:|---:|")
+    print(f"Workers poll {spin_ms:g} ms for the next call (the default), or sleep at once (spin 0).\n")
+    print("| mode | set | ns/px 1 thread | ns/px 2 threads | speed-up | speed-up, spin 0 | CPU time 2 threads / 1, spin 0 |")
+    print("|---|---|---:|---:|---:|---:|---:|")
     for mode, kw in MODES:
         for name, quads in sets.items():
-            r = alternate(mip, quads, mode, kw, args.repeats)
-            (w1, c1), (w2, c2) = r[1], r[2]
+            polling = alternate(mip, quads, mode, kw, args.repeats, DEFAULT_SPIN)
+            sleeping = alternate(mip, quads, mode, kw, args.repeats, 0.0)
+            w1, w2 = polling[1][0], polling[2][0]
+            (s1, c1), (s2, c2) = sleeping[1], sleeping[2]
             n = len(quads)
-            print(f"| {mode} | {name} | {w1 / n * 1e9:.1f} | {w2 / n * 1e9:.1f} | {w1 / w2:.2f}x | {c2 / c1:.2f} |")
+            print(f"| {mode} | {name} | {w1 / n * 1e9:.1f} | {w2 / n * 1e9:.1f} | {w1 / w2:.2f}x | {s1 / s2:.2f}x | {c2 / c1:.2f} |")
 
     # Calls of growing size: two threads' time minus half of one thread's is
     # what a call pays for having a second thread, beyond the work it shares.
     # Small calls run on fewer workers (filter.cpp's pixels_per_worker).
     plane = sets["grazing_plane"]
     print("\nCalls on the first n grazing-plane footprints:\n")
-    print("| mode | n | ms 1 thread | ms 2 threads | speed-up | 2 threads - half of 1 (us) |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print("| mode | n | ms 1 thread | ms 2 threads | speed-up | 2 threads - half of 1 (us) | the same, spin 0 (us) |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for mode in ("trilinear", "ffm", "reference"):
         for n in (512, 2048, 8192, 32768):
-            r = alternate(mip, plane[:n], mode, {}, args.repeats)
+            r = alternate(mip, plane[:n], mode, {}, args.repeats, DEFAULT_SPIN)
             w1, w2 = r[1][0], r[2][0]
-            print(f"| {mode} | {n:,} | {w1 * 1e3:.3f} | {w2 * 1e3:.3f} | {w1 / w2:.2f}x | {(w2 - w1 / 2) * 1e6:.0f} |")
+            r0 = alternate(mip, plane[:n], mode, {}, args.repeats, 0.0)
+            loss0 = r0[2][0] - r0[1][0] / 2
+            print(f"| {mode} | {n:,} | {w1 * 1e3:.3f} | {w2 * 1e3:.3f} | {w1 / w2:.2f}x | {(w2 - w1 / 2) * 1e6:.0f} | {loss0 * 1e6:.0f} |")
+    ffmip.set_worker_spin(DEFAULT_SPIN)
     return 0
 
 

@@ -10,6 +10,7 @@
 
 #include "filter.h"
 #include "mipmap.h"
+#include "parallel.h"
 #include "tables.h"
 
 namespace py = pybind11;
@@ -206,6 +207,8 @@ PYBIND11_MODULE(_native, m) {
     m.def("set_cache_directory", [](const std::string& dir, const std::string& version) {
         TableCache::instance().set_directory(dir, version);
     });
+    m.def("set_worker_spin_us", &set_worker_spin_us, py::arg("microseconds"));
+    m.def("worker_spin_us", &worker_spin_us);
     m.def("clear_table_memory", [] { TableCache::instance().clear_memory(); });
     m.def("table_cache_stats", [] {
         const auto s = TableCache::instance().stats();

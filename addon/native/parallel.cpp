@@ -1,5 +1,5 @@
-// Worker threads for parallel_for: a process-wide pool whose threads sleep
-// between batches.
+// Worker threads for parallel_for: a process-wide pool whose threads poll for
+// the next batch for a while after each one, then sleep.
 #include "parallel.h"
 
 #include <chrono>
@@ -10,6 +10,9 @@
 #ifndef _WIN32
 #include <pthread.h>
 #endif
+#if defined(__x86_64__) || defined(_M_X64) || defined(__i386__) || defined(_M_IX86)
+#include <immintrin.h>
+#endif
 
 namespace ffmip {
 
@@ -18,6 +21,18 @@ int worker_count(int threads) {
 }
 
 namespace {
+
+std::atomic<int64_t> spin_us{5000};
+
+// A hint to the core that this thread is polling (on x86 it also frees the
+// other hyper-thread's share of the core meanwhile).
+inline void cpu_relax() {
+#if defined(__x86_64__) || defined(_M_X64) || defined(__i386__) || defined(_M_IX86)
+    _mm_pause();
+#elif defined(__aarch64__)
+    __asm__ __volatile__("yield");
+#endif
+}
 
 // Not inlined, whatever link-time optimisation would do: the gap must lie in
 // a frame of its own, between the caller's frames and task(0)'s.
@@ -48,7 +63,7 @@ class WorkerPool {
             std::lock_guard<std::mutex> lock(mutex_);
             try {
                 // A thread started here counts batches from the last one, so it takes part in this one.
-                for (; started_ < count - 1; ++started_) std::thread(&WorkerPool::serve, this, batch_).detach();
+                for (; started_ < count - 1; ++started_) std::thread(&WorkerPool::serve, this, batch_.load()).detach();
             } catch (const std::system_error&) {
                 // Out of threads: fewer take part.
             }
@@ -83,6 +98,11 @@ class WorkerPool {
     void serve(uint64_t seen) {
         std::unique_lock<std::mutex> lock(mutex_);
         for (;;) {
+            if (batch_ == seen) {
+                lock.unlock();
+                poll_for_batch(seen);
+                lock.lock();
+            }
             wake_.wait(lock, [&] { return batch_ != seen; });
             seen = batch_;
             if (!open_ || next_ >= count_) continue;
@@ -96,11 +116,24 @@ class WorkerPool {
         }
     }
 
+    // Returns once a batch after `seen` has started, or after worker_spin_us().
+    void poll_for_batch(uint64_t seen) const {
+        const auto spin = std::chrono::microseconds(spin_us.load(std::memory_order_relaxed));
+        if (spin.count() <= 0) return;
+        const auto give_up = std::chrono::steady_clock::now() + spin;
+        do {
+            for (int k = 0; k < 64; ++k) {  // the clock is read every 64 polls
+                if (batch_.load(std::memory_order_acquire) != seen) return;
+                cpu_relax();
+            }
+        } while (std::chrono::steady_clock::now() < give_up);
+    }
+
     std::mutex turn_;   // held by the caller whose batch the pool runs
     std::mutex mutex_;  // guards what follows
     std::condition_variable wake_, done_;
     int started_ = 0;
-    uint64_t batch_ = 0;
+    std::atomic<uint64_t> batch_{0};  // written under the mutex; polled without it
     const std::function<void(int)>* task_ = nullptr;
     int count_ = 0, next_ = 0;
     std::atomic<int> running_{0};  // read without the mutex only by the caller's spin
@@ -127,6 +160,9 @@ WorkerPool& pool() {
 }
 
 }  // namespace
+
+void set_worker_spin_us(int64_t microseconds) { spin_us.store(std::max<int64_t>(0, microseconds)); }
+int64_t worker_spin_us() { return spin_us.load(); }
 
 void run_on_workers(int count, const std::function<void(int)>& task) {
     if (count > 1 && pool().try_run(count, task)) return;

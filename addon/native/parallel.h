@@ -25,6 +25,17 @@ int worker_count(int threads);
 // still finishes the range. A child process after fork() gets a pool of its own.
 void run_on_workers(int count, const std::function<void(int)>& task);
 
+// How long, in microseconds, a pool thread that has finished its part of a
+// batch keeps polling for the next one before it sleeps (default 5000; 0:
+// sleep at once). A sleeping thread is woken through the kernel, which cost a
+// call up to 0.3 ms on the development VM, so calls that follow each other
+// within this time start on threads already awake. OpenMP runtimes do the same
+// (libgomp polls about 300,000 times, Intel's runtime for 200 ms). Polling
+// keeps a core busy: set 0 where other work needs it. Takes effect from the
+// next batch a thread finishes.
+void set_worker_spin_us(int64_t microseconds);
+int64_t worker_spin_us();
+
 // Runs body(begin, end) over [0, n) in chunks of at most `chunk`, with
 // `threads` workers (0: one per core); on the calling thread where the range
 // is one chunk. The first exception a body throws stops the others early and

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -66,3 +67,43 @@ def test_a_forked_child_filters_with_threads():
     helpers = os.path.dirname(__file__)
     run = subprocess.run([sys.executable, "-c", CHILD, helpers], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
+
+
+def test_worker_spin_is_checked_and_returns_the_previous_value():
+    previous = ffmip.set_worker_spin(0.002)
+    try:
+        assert ffmip.worker_spin() == pytest.approx(0.002)
+        assert ffmip.set_worker_spin(0) == pytest.approx(0.002)
+        for bad, error in [("0.1", TypeError), (True, TypeError), (None, TypeError), (-0.001, ValueError),
+                           (float("nan"), ValueError), (float("inf"), ValueError), (1.5, ValueError)]:
+            with pytest.raises(error, match="seconds"):
+                ffmip.set_worker_spin(bad)
+        assert ffmip.worker_spin() == 0
+    finally:
+        ffmip.set_worker_spin(previous)
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores")
+def test_workers_poll_for_the_next_call_only_as_long_as_asked():
+    """After a two-thread call the worker polls on its own core while the caller
+    sleeps (process CPU time grows), or with spin 0 sleeps at once; the bits
+    are the same either way."""
+    mip, q = _batch()
+    expected = ffmip.filter(mip, q, "ffm", threads=1).colors
+    previous = ffmip.worker_spin()
+
+    def cpu_while_idle(spin):
+        ffmip.set_worker_spin(spin)
+        colors = ffmip.filter(mip, q, "ffm", threads=2).colors  # the worker polls after this one
+        c0 = time.process_time()
+        time.sleep(0.3)
+        return time.process_time() - c0, colors
+
+    try:
+        polling, colors_polling = cpu_while_idle(0.25)
+        sleeping, colors_sleeping = cpu_while_idle(0.0)
+    finally:
+        ffmip.set_worker_spin(previous)
+    assert same_bits(expected, colors_polling) and same_bits(expected, colors_sleeping)
+    assert polling > 0.06, polling
+    assert sleeping < 0.03, sleeping
