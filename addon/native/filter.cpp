@@ -91,7 +91,8 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
 // run_batch for a filter in two steps: prepare(pending), once make_footprint
 // has filled pending.fp, for each pixel one ahead of finish(pending), so that
 // what the next pixel reads is on its way from memory while this one is
-// finished.
+// finished. (Trilinear, at a third of FFM's instructions a pixel, gained
+// nothing more from looking three or seven pixels ahead.)
 template <class Pending, class Prepare, class Finish>
 void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
                      Prepare&& prepare, Finish&& finish) {
@@ -129,7 +130,10 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
     switch (opt.mode) {
         case Mode::Nearest: return run([&](const Footprint& fp) { return sample_nearest(mip, fp); });
         case Mode::Bilinear: return run([&](const Footprint& fp) { return sample_bilinear(mip, fp); });
-        case Mode::Trilinear: return run([&](const Footprint& fp) { return sample_trilinear(mip, fp); });
+        case Mode::Trilinear:
+            return run_batch_ahead<TrilinearPending>(
+                mip, quads, n, threads, out, [&](TrilinearPending& p) { prepare_trilinear(mip, p); },
+                [&](const TrilinearPending& p) { return finish_trilinear(mip, p); });
         case Mode::FootprintAssembly:
             return run([&](const Footprint& fp) { return sample_footprint_assembly(mip, fp, opt.fa_max_probes); });
         case Mode::FFM:

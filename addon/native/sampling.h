@@ -18,18 +18,34 @@ inline Vec2 texel_scale(const MipMap& mip, int l) {
     return {static_cast<double>(lv.width), static_cast<double>(lv.height)};
 }
 
-// Bilinear interpolation of level l at a UV point; adds its fetches to texels.
-inline Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
-    const Level& lv = mip.level(l);
+// The 2 x 2 texels bilinear interpolation reads at a UV point of a level: the
+// lower-left one, (i0, j0), and the point's fractions tx, ty between them.
+struct BilinearCell {
+    int i0, j0;
+    float tx, ty;
+    // Whether all four lie inside the level (one unsigned compare per axis):
+    // no wrap to apply.
+    bool inside(const Level& lv) const {
+        return static_cast<unsigned>(i0) < static_cast<unsigned>(lv.width - 1) &&
+               static_cast<unsigned>(j0) < static_cast<unsigned>(lv.height - 1);
+    }
+};
+
+inline BilinearCell bilinear_cell(const Level& lv, Vec2 uv) {
     // Texel centres sit at half-integers: shift so they land on integers.
     const double x = uv.x * lv.width - 0.5, y = uv.y * lv.height - 0.5;
     const double fx = std::floor(x), fy = std::floor(y);
-    const float tx = static_cast<float>(x - fx), ty = static_cast<float>(y - fy);
-    const int i0 = static_cast<int>(fx), j0 = static_cast<int>(fy);
+    return {static_cast<int>(fx), static_cast<int>(fy), static_cast<float>(x - fx), static_cast<float>(y - fy)};
+}
+
+// Bilinear interpolation of level l at a UV point; adds its fetches to texels.
+inline Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
+    const Level& lv = mip.level(l);
+    const BilinearCell cell = bilinear_cell(lv, uv);
+    const int i0 = cell.i0, j0 = cell.j0;
+    const float tx = cell.tx, ty = cell.ty;
     texels += 4;
-    // Inside the level (one unsigned compare per axis): no wrap to apply.
-    if (static_cast<unsigned>(i0) < static_cast<unsigned>(lv.width - 1) &&
-        static_cast<unsigned>(j0) < static_cast<unsigned>(lv.height - 1)) {
+    if (cell.inside(lv)) {
         const Color4* row0 = &lv.at(i0, j0);
         const Color4* row1 = row0 + lv.width;
         return lerp(lerp(row0[0], row0[1], tx), lerp(row1[0], row1[1], tx), ty);
@@ -82,13 +98,52 @@ inline Sample sample_bilinear(const MipMap& mip, const Footprint& fp) {
     return r;
 }
 
-inline Sample sample_trilinear(const MipMap& mip, const Footprint& fp) {
+// Trilinear at level lambda (trilinear_lambda) and UV point uv.
+inline Sample trilinear_sample(const MipMap& mip, double lambda, Vec2 uv) {
     Sample r;
-    const double lambda = trilinear_lambda(mip, fp);
-    r.color = trilinear_at(mip, lambda, fp.center(), r.texels);
+    r.color = trilinear_at(mip, lambda, uv, r.texels);
     r.level = static_cast<float>(lambda);
     r.path = Path::Trilinear;
     return r;
+}
+
+inline Sample sample_trilinear(const MipMap& mip, const Footprint& fp) {
+    return trilinear_sample(mip, trilinear_lambda(mip, fp), fp.center());
+}
+
+// ---- Trilinear in two steps, for a batch that asks for texels ahead ----------
+
+// Asks the memory system for the four texels bilinear_at reads at uv in level
+// l, where they lie inside the level (the wrapped ones at an edge are left to
+// the lookup).
+inline void prefetch_bilinear(const MipMap& mip, int l, Vec2 uv) {
+    const Level& lv = mip.level(l);
+    const BilinearCell cell = bilinear_cell(lv, uv);
+    if (cell.inside(lv)) {
+        const Color4* row0 = &lv.at(cell.i0, cell.j0);
+        // A pair of texels (32 bytes) straddles two cache lines one time in four.
+        prefetch(row0), prefetch(row0 + 1), prefetch(row0 + lv.width), prefetch(row0 + lv.width + 1);
+    }
+}
+
+// prepare_trilinear() plans a pixel and asks for its texels at both levels;
+// finish_trilinear() filters it, with the result of sample_trilinear().
+struct TrilinearPending {
+    Footprint fp;  // filled by the batch
+    double lambda;
+    Vec2 uv;
+};
+
+inline void prepare_trilinear(const MipMap& mip, TrilinearPending& p) {
+    p.lambda = trilinear_lambda(mip, p.fp);
+    p.uv = p.fp.center();
+    const int l = static_cast<int>(p.lambda);
+    prefetch_bilinear(mip, l, p.uv);
+    if (l + 1 < mip.levels()) prefetch_bilinear(mip, l + 1, p.uv);
+}
+
+inline Sample finish_trilinear(const MipMap& mip, const TrilinearPending& p) {
+    return trilinear_sample(mip, p.lambda, p.uv);
 }
 
 }  // namespace ffmip
