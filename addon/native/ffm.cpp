@@ -553,13 +553,7 @@ Sample level_fallback(const MipMap& mip, const Footprint& fp) {
 
 }  // namespace
 
-void FFMFilter::prepare(Pending& next) const {
-    next.q0 = to_level0(mip_, next.fp.uv);
-    next.planned = plan(next.q0, true, next.plan);
-    if (!next.planned) return;
-    // The window's rows, where it lies inside the level (across an edge the
-    // wrap rules read it, texel by texel).
-    const Plan& p = next.plan;
+void FFMFilter::prefetch_window(const Plan& p) const {
     const Level& lv = mip_.level(p.level);
     if (lv.holds(p.x0, p.y0, p.a, p.b))
         for (int y = 0; y < p.b; ++y) {
@@ -569,26 +563,55 @@ void FFMFilter::prepare(Pending& next) const {
         }
 }
 
+void FFMFilter::prepare(Pending& next) const {
+    next.q0 = to_level0(mip_, next.fp.uv);
+    next.planned = plan(next.q0, true, next.plan);
+    if (next.planned) prefetch_window(next.plan);
+}
+
 Sample FFMFilter::finish(const Pending& pending) {
     return pending.planned ? execute(pending.plan, pending.q0) : level_fallback(mip_, pending.fp);
 }
 
 // ---- Adaptive policy (section 3) -----------------------------------------------------
 
-Sample FFMFilter::adaptive(const Footprint& fp) {
+void FFMFilter::prepare_adaptive(AdaptivePending& next) const {
+    using Step = AdaptivePending::Step;
+    const Footprint& fp = next.fp;
     const Vec2 s = texel_scale(mip_, 0);
     const Vec2 r1 = fp.r1(), r2 = fp.r2();
     const Vec2 a{r1.x * s.x, r1.y * s.y}, b{r2.x * s.x, r2.y * s.y};
-    const double la = length(a), lb = length(b), q = std::max(la, lb);
+    next.la = length(a), next.lb = length(b);
+    const double q = std::max(next.la, next.lb);
     // Smaller than a level-0 texel: bilinear at level 0.
-    if (!(q > 1)) return sample_bilinear(mip_, fp);
+    if (!(q > 1)) {
+        next.step = Step::Bilinear;
+        prefetch_bilinear(mip_, 0, fp.center());
+        return;
+    }
     // Near-isotropic: trilinear's square q x q is close to the true area.
-    const Quad q0 = to_level0(mip_, fp.uv);
-    const double area = polygon_area(q0.p, 4);
-    if (q * q <= opt_.isotropy_limit * area) return sample_trilinear(mip_, fp);
+    next.q0 = to_level0(mip_, fp.uv);
+    const double area = polygon_area(next.q0.p, 4);
+    if (q * q <= opt_.isotropy_limit * area) {
+        next.step = Step::Trilinear;
+        prepare_trilinear(mip_, next);
+        return;
+    }
+    next.step = plan(next.q0, true, next.plan) ? Step::FFM : Step::Fallback;
+    if (next.step == Step::FFM) prefetch_window(next.plan);
+}
 
-    Plan one;
-    if (!plan(q0, true, one)) return level_fallback(mip_, fp);
+Sample FFMFilter::finish_adaptive(const AdaptivePending& pending) {
+    using Step = AdaptivePending::Step;
+    switch (pending.step) {
+        case Step::Bilinear: return sample_bilinear(mip_, pending.fp);
+        case Step::Trilinear: return finish_trilinear(mip_, pending);
+        case Step::Fallback: return level_fallback(mip_, pending.fp);
+        case Step::FFM: break;
+    }
+    const Quad& q0 = pending.q0;
+    const Plan& one = pending.plan;
+    const double la = pending.la, lb = pending.lb;
     // Level 0 has no finer level to reach: half the grazing plane's distorted
     // footprints stop here without planning two halves.
     if (opt_.two_windows && one.level > 0) {

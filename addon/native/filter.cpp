@@ -140,7 +140,10 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
             return run_batch_ahead<FFMFilter::Pending>(
                 mip, quads, n, threads, out, [&](FFMFilter::Pending& p) { ffm.prepare(p); },
                 [&](const FFMFilter::Pending& p) { return ffm.finish(p); });
-        case Mode::FFMAdaptive: return run([&](const Footprint& fp) { return ffm.adaptive(fp); });
+        case Mode::FFMAdaptive:
+            return run_batch_ahead<FFMFilter::AdaptivePending>(
+                mip, quads, n, threads, out, [&](FFMFilter::AdaptivePending& p) { ffm.prepare_adaptive(p); },
+                [&](const FFMFilter::AdaptivePending& p) { return ffm.finish_adaptive(p); });
         case Mode::FFMExact: return run([&](const Footprint& fp) { return ffm.exact(fp); });
         case Mode::EWA: return run([&](const Footprint& fp) { return sample_ewa(mip, fp, opt.ewa_max_anisotropy); });
         case Mode::Reference: return run([&](const Footprint& fp) { return sample_reference(mip, fp); });

@@ -33,6 +33,13 @@ inline void prefetch(const void* address) {
 // Nearest, bilinear and trilinear, and the sampling primitives the other
 // filters build on, are inline in sampling.h.
 
+// What sampling.h's prepare_trilinear() leaves for finish_trilinear().
+struct TrilinearPending {
+    Footprint fp;  // filled by the batch
+    double lambda;
+    Vec2 uv;
+};
+
 // ---- Exact integrals (reference.cpp) ------------------------------------------------
 
 // Exact box mean of level 0 over the quad; Degenerate path for zero area.
@@ -81,7 +88,18 @@ class FFMFilter {
     };
     void prepare(Pending& next) const;
     Sample finish(const Pending& pending);
-    Sample adaptive(const Footprint& fp);
+
+    // The adaptive policy (section 3) in the same two steps: prepare_adaptive()
+    // picks the pixel's filter and asks for the texels it reads first (the
+    // bilinear or trilinear taps, or FFM's window), finish_adaptive() filters.
+    struct AdaptivePending : TrilinearPending {  // lambda, uv: the trilinear step's
+        enum class Step : uint8_t { Bilinear, Trilinear, FFM, Fallback } step;
+        Quad q0;         // fp in level-0 texels (FFM)
+        Plan plan;       // FFM's single window
+        double la, lb;   // derivative lengths in level-0 texels (FFM)
+    };
+    void prepare_adaptive(AdaptivePending& next) const;
+    Sample finish_adaptive(const AdaptivePending& pending);
     Sample exact(const Footprint& fp);
     // 0: the paper's structure holds both triangles, 1: it misses one, 2: no
     // table lookup (the window fits at no level).
@@ -89,6 +107,9 @@ class FFMFilter {
 
   private:
     bool plan(const Quad& q0, bool fit, Plan& p) const;
+    // Asks for the rows of p's window, where it lies inside the level (across
+    // an edge the wrap rules read it, texel by texel).
+    void prefetch_window(const Plan& p) const;
     // Filters the planned window with table weights, or along the midline of
     // q0 (the unsnapped quad in level-0 texels) where it is collapsed or thin.
     Sample execute(const Plan& p, const Quad& q0);

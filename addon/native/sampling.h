@@ -128,11 +128,6 @@ inline void prefetch_bilinear(const MipMap& mip, int l, Vec2 uv) {
 
 // prepare_trilinear() plans a pixel and asks for its texels at both levels;
 // finish_trilinear() filters it, with the result of sample_trilinear().
-struct TrilinearPending {
-    Footprint fp;  // filled by the batch
-    double lambda;
-    Vec2 uv;
-};
 
 inline void prepare_trilinear(const MipMap& mip, TrilinearPending& p) {
     p.lambda = trilinear_lambda(mip, p.fp);
