@@ -36,14 +36,17 @@ MODES = [("trilinear", {}), ("ffm", {"M": 16}), ("ffm_exact", {"M": 16})]
 DEFAULT_SPIN = ffmip.worker_spin()
 
 
-def alternate(mip, quads, mode, kw, repeats, spin):
+def alternate(mip, quads, mode, kw, repeats, spin, warm):
     """Median wall and CPU seconds of calls on one and on two threads, taken in
-    turn, with the workers polling for `spin` seconds between calls."""
+    turn, with the workers polling for `spin` seconds between calls. A
+    two-thread call on `warm` (a large batch) comes first: it builds the tables
+    and the pyramid, and with polling workers it leaves the worker polling, as
+    in a run of calls where a large one came before."""
     ffmip.set_worker_spin(spin)
     time.sleep(2 * DEFAULT_SPIN)  # a worker still polling under the old setting stops
     wall = {1: [], 2: []}
     cpu = {1: [], 2: []}
-    ffmip.filter(mip, quads[:64], mode, **kw)  # builds the tables and the pyramid
+    ffmip.filter(mip, warm, mode, threads=2, **kw)
     for _ in range(repeats):
         for threads in (1, 2):
             w0, c0 = time.perf_counter(), time.process_time()
@@ -72,8 +75,8 @@ def main() -> int:
     print("|---|---|---:|---:|---:|---:|---:|")
     for mode, kw in MODES:
         for name, quads in sets.items():
-            polling = alternate(mip, quads, mode, kw, args.repeats, DEFAULT_SPIN)
-            sleeping = alternate(mip, quads, mode, kw, args.repeats, 0.0)
+            polling = alternate(mip, quads, mode, kw, args.repeats, DEFAULT_SPIN, sets["grazing_plane"])
+            sleeping = alternate(mip, quads, mode, kw, args.repeats, 0.0, sets["grazing_plane"])
             w1, w2 = polling[1][0], polling[2][0]
             (s1, c1), (s2, c2) = sleeping[1], sleeping[2]
             n = len(quads)
@@ -81,18 +84,20 @@ def main() -> int:
 
     # Calls of growing size: two threads' time minus half of one thread's is
     # what a call pays for having a second thread, beyond the work it shares.
-    # Small calls run on fewer workers (filter.cpp's pixels_per_worker).
+    # Small calls run on fewer workers (filter.cpp's pixels_per_worker), and
+    # on fewer still while the workers sleep.
     plane = sets["grazing_plane"]
     print("\nCalls on the first n grazing-plane footprints:\n")
-    print("| mode | n | ms 1 thread | ms 2 threads | speed-up | 2 threads - half of 1 (us) | the same, spin 0 (us) |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("| mode | n | ms 1 thread | ms 2 threads | speed-up | 2 threads - half of 1 (us) | speed-up, spin 0 | 2 threads - half of 1, spin 0 (us) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for mode in ("trilinear", "ffm", "reference"):
-        for n in (512, 2048, 8192, 32768):
-            r = alternate(mip, plane[:n], mode, {}, args.repeats, DEFAULT_SPIN)
+        for n in (512, 1024, 2048, 4096, 8192, 32768):
+            r = alternate(mip, plane[:n], mode, {}, args.repeats, DEFAULT_SPIN, plane)
             w1, w2 = r[1][0], r[2][0]
-            r0 = alternate(mip, plane[:n], mode, {}, args.repeats, 0.0)
-            loss0 = r0[2][0] - r0[1][0] / 2
-            print(f"| {mode} | {n:,} | {w1 * 1e3:.3f} | {w2 * 1e3:.3f} | {w1 / w2:.2f}x | {(w2 - w1 / 2) * 1e6:.0f} | {loss0 * 1e6:.0f} |")
+            r0 = alternate(mip, plane[:n], mode, {}, args.repeats, 0.0, plane)
+            s1, s2 = r0[1][0], r0[2][0]
+            print(f"| {mode} | {n:,} | {w1 * 1e3:.3f} | {w2 * 1e3:.3f} | {w1 / w2:.2f}x | {(w2 - w1 / 2) * 1e6:.0f} "
+                  f"| {s1 / s2:.2f}x | {(s2 - s1 / 2) * 1e6:.0f} |")
     ffmip.set_worker_spin(DEFAULT_SPIN)
     return 0
 

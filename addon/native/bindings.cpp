@@ -209,6 +209,7 @@ PYBIND11_MODULE(_native, m) {
     });
     m.def("set_worker_spin_us", &set_worker_spin_us, py::arg("microseconds"));
     m.def("worker_spin_us", &worker_spin_us);
+    m.def("batch_workers", &batch_workers, py::arg("n"), py::arg("mode"), py::arg("threads"));
     m.def("clear_table_memory", [] { TableCache::instance().clear_memory(); });
     m.def("table_cache_stats", [] {
         const auto s = TableCache::instance().stats();

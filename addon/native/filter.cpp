@@ -17,11 +17,17 @@ namespace {
 // a few microseconds of each other, large enough that taking one costs nothing.
 constexpr int64_t kChunk = 256;
 
-// Pixels each worker must have before a batch takes it: waking a pool thread
-// cost the caller up to 0.1 ms on the development VM, so a worker should get
-// several times that of work (two threads were slower than one below these;
-// `benchmarks/threads.py` times calls of growing size). Per-pixel costs differ
-// a hundredfold between the modes (benchmarks/filter_modes.py).
+// Pixels each worker must have before a batch takes it: waking a sleeping
+// pool thread cost the caller up to 0.1 ms on the development VM, so a worker
+// should get several times that of work (two threads were slower than one
+// below these; `benchmarks/threads.py` times calls of growing size). A quarter
+// as many do while a pool thread polls for work (workers_polling()), which
+// starts without a kernel wake: in threads.py's calls after a large one, two
+// threads took 1.55 and 1.74 times less time than one on 2,048 and 4,096
+// trilinear footprints, 1.33 and 1.56 on 512 and 1,024 FFM footprints, which
+// the full count ran on one thread (with sleeping workers a quarter of it made
+// two threads slower than one there). Per-pixel costs differ a hundredfold
+// between the modes (benchmarks/filter_modes.py).
 int64_t pixels_per_worker(Mode mode) {
     switch (mode) {
         case Mode::Nearest:
@@ -38,11 +44,6 @@ int64_t pixels_per_worker(Mode mode) {
     return 1024;
 }
 
-// Workers for a batch of n pixels in `mode`: `threads` at most (0: one per
-// core), one per pixels_per_worker(mode).
-int batch_threads(int64_t n, Mode mode, int threads) {
-    return static_cast<int>(std::clamp<int64_t>(n / pixels_per_worker(mode), 1, worker_count(threads)));
-}
 
 // Pixels ahead whose corners the batch loop asks the memory system for.
 constexpr int64_t kPrefetchAhead = 16;
@@ -118,6 +119,11 @@ void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int thre
 
 }  // namespace
 
+int batch_workers(int64_t n, Mode mode, int threads) {
+    const int64_t per_worker = pixels_per_worker(mode) / (workers_polling() ? 4 : 1);
+    return static_cast<int>(std::clamp<int64_t>(n / per_worker, 1, worker_count(threads)));
+}
+
 void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& opt,
                   const FilterOutput& out) {
     // Level 0 is all that these modes read; the others need the pyramid.
@@ -125,7 +131,7 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
                              opt.mode == Mode::Reference || opt.mode == Mode::Supersample;
     if (!level0_only) mip.build_pyramid();
     FFMFilter ffm(mip, opt);
-    const int threads = batch_threads(n, opt.mode, opt.threads);
+    const int threads = batch_workers(n, opt.mode, opt.threads);
     auto run = [&](auto&& sample) { run_batch(mip, quads, n, threads, out, sample); };
     switch (opt.mode) {
         case Mode::Nearest: return run([&](const Footprint& fp) { return sample_nearest(mip, fp); });
@@ -158,7 +164,7 @@ void paper_premise_batch(const MipMap& mip, const double* quads, int64_t n, int 
     opt.snapping = snapping;
     FFMFilter ffm(mip, opt);
     // The FFM plan per pixel: FFM's share of work per worker.
-    parallel_for(n, kChunk, batch_threads(n, Mode::FFM, threads), [&](int64_t begin, int64_t end) {
+    parallel_for(n, kChunk, batch_workers(n, Mode::FFM, threads), [&](int64_t begin, int64_t end) {
         for (int64_t k = begin; k < end; ++k) {
             Footprint fp;
             result[k] = make_footprint(mip, quads + 8 * k, fp) ? ffm.paper_premise(fp) : 2;

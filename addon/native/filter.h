@@ -97,6 +97,11 @@ struct FilterOutput {
     uint8_t* path;     // N
 };
 
+// Workers filter_batch() gives a batch of n pixels in `mode` now: `threads` at
+// most (0: one per hardware thread), fewer for a small batch, the fewer while
+// the pool's threads sleep (parallel.h's workers_polling()).
+int batch_workers(int64_t n, Mode mode, int threads);
+
 // Filters n footprints. quads: n x 4 x 2 UV corners (float64). Runs without
 // touching Python; callers release the GIL around it.
 void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& opt,

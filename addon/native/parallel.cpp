@@ -94,7 +94,6 @@ class WorkerPool {
         return true;
     }
 
-  private:
     void serve(uint64_t seen) {
         std::unique_lock<std::mutex> lock(mutex_);
         for (;;) {
@@ -116,17 +115,19 @@ class WorkerPool {
         }
     }
 
+    bool polling() const { return polling_.load(std::memory_order_relaxed) > 0; }
+
+  private:
     // Returns once a batch after `seen` has started, or after worker_spin_us().
-    void poll_for_batch(uint64_t seen) const {
+    void poll_for_batch(uint64_t seen) {
         const auto spin = std::chrono::microseconds(spin_us.load(std::memory_order_relaxed));
         if (spin.count() <= 0) return;
         const auto give_up = std::chrono::steady_clock::now() + spin;
+        polling_.fetch_add(1, std::memory_order_relaxed);
         do {
-            for (int k = 0; k < 64; ++k) {  // the clock is read every 64 polls
-                if (batch_.load(std::memory_order_acquire) != seen) return;
-                cpu_relax();
-            }
-        } while (std::chrono::steady_clock::now() < give_up);
+            for (int k = 0; k < 64 && batch_.load(std::memory_order_acquire) == seen; ++k) cpu_relax();
+        } while (batch_.load(std::memory_order_acquire) == seen && std::chrono::steady_clock::now() < give_up);
+        polling_.fetch_sub(1, std::memory_order_relaxed);
     }
 
     std::mutex turn_;   // held by the caller whose batch the pool runs
@@ -137,6 +138,7 @@ class WorkerPool {
     const std::function<void(int)>* task_ = nullptr;
     int count_ = 0, next_ = 0;
     std::atomic<int> running_{0};  // read without the mutex only by the caller's spin
+    std::atomic<int> polling_{0};  // threads in poll_for_batch()
     bool open_ = false;  // whether threads may still take a task of this batch
 };
 
@@ -163,6 +165,11 @@ WorkerPool& pool() {
 
 void set_worker_spin_us(int64_t microseconds) { spin_us.store(std::max<int64_t>(0, microseconds)); }
 int64_t worker_spin_us() { return spin_us.load(); }
+
+bool workers_polling() {
+    const WorkerPool* p = the_pool.load(std::memory_order_acquire);
+    return p && p->polling();
+}
 
 void run_on_workers(int count, const std::function<void(int)>& task) {
     if (count > 1 && pool().try_run(count, task)) return;

@@ -35,6 +35,9 @@ void run_on_workers(int count, const std::function<void(int)>& task);
 // next batch a thread finishes.
 void set_worker_spin_us(int64_t microseconds);
 int64_t worker_spin_us();
+// Whether a pool thread is polling for a batch now: one would start on it
+// without a kernel wake.
+bool workers_polling();
 
 // Runs body(begin, end) over [0, n) in chunks of at most `chunk`, with
 // `threads` workers (0: one per core); on the calling thread where the range

@@ -107,3 +107,28 @@ def test_workers_poll_for_the_next_call_only_as_long_as_asked():
     assert same_bits(expected, colors_polling) and same_bits(expected, colors_sleeping)
     assert polling > 0.06, polling
     assert sleeping < 0.03, sleeping
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores")
+def test_a_small_batch_gets_a_second_thread_only_while_one_polls():
+    """A polling worker starts without a kernel wake, so a batch needs fewer
+    pixels to take it (filter.cpp's pixels_per_worker, a quarter of them)."""
+    mip, q = _batch()
+    trilinear = ffmip._native.Mode.trilinear
+    previous = ffmip.worker_spin()
+    try:
+        ffmip.set_worker_spin(0.5)
+        ffmip.filter(mip, q, "ffm", threads=2)  # the worker polls after this call
+        deadline = time.perf_counter() + 0.4  # once it has been scheduled
+        while True:
+            polling = [ffmip._native.batch_workers(n, trilinear, 2) for n in (1024, 2048, 8192)]
+            if polling[1] == 2 or time.perf_counter() > deadline:
+                break
+        ffmip.set_worker_spin(0.0)
+        ffmip.filter(mip, q, "ffm", threads=2)  # and sleeps after this one
+        time.sleep(0.05)
+        sleeping = [ffmip._native.batch_workers(n, trilinear, 2) for n in (1024, 2048, 8192)]
+    finally:
+        ffmip.set_worker_spin(previous)
+    assert polling == [1, 2, 2]
+    assert sleeping == [1, 1, 2]
