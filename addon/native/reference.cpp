@@ -16,11 +16,12 @@ namespace ffmip {
 
 namespace {
 
-// Running sum R_j(i) of row j for any column i (wrapped row j), per channel:
-// whole periods under repeat, the edge texel continued under clamp, and
-// nothing beyond the texture under black.
+// Running sum R_j(i) of row j for any column i (wrapped row j), per channel
+// (C of them, rp.channels): whole periods under repeat, the edge texel
+// continued under clamp, and nothing beyond the texture under black.
+template <int C>
 void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) {
-    const int W = rp.width, C = rp.channels;
+    const int W = rp.width;
     if (i >= 0 && i <= W) {
         std::copy_n(rp.at(i, j), C, out);
         return;
@@ -70,7 +71,12 @@ Sample edge_mean(const MipMap& mip, int l, const Quad& q) {
     return r;
 }
 
-Sample sample_reference(const MipMap& mip, const Footprint& fp) {
+namespace {
+
+// sample_reference for a texture of C channels: the channel loops below, with
+// C fixed, unroll.
+template <int C>
+Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
     const Quad q = fp.uv.scaled(s.x, s.y);
     const QuadRegion region = quad_region(q);
@@ -78,7 +84,7 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
     if (region.empty(box.extent())) return edge_mean(mip, 0, q);
 
     const RowPrefix& rp = mip.row_prefix();
-    const int C = rp.channels, H = rp.height;
+    const int H = rp.height;
     // Running sums are taken relative to the column left of the quad: a per-row
     // constant integrates to zero around a closed loop, and this keeps the
     // terms small where the quad is far from column 0.
@@ -97,7 +103,19 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
     // are read only where the walk changes row or jumps.
     double D[4] = {0, 0, 0, 0}, sum[4], base[4];
     int cur_row = -1, cur_i = 0;
-    Color4 cur_t;
+    // In double once: the anchor, and the texel of the current piece minus it.
+    double anchor_d[4], t_minus_a[4] = {0, 0, 0, 0};
+    for (int c = 0; c < 4; ++c) anchor_d[c] = anchor.v[c];
+    // Columns i_ref and i inside the texture, as they mostly are (under repeat
+    // the batch shifts a footprint by whole periods to the first one), read
+    // their running sums and texel in place, without the wrap rules.
+    const Level& l0 = mip.level(0);
+    const int W = rp.width;
+    const bool ref_inside = i_ref >= 0 && i_ref <= W;
+    auto read_texel = [&](int i, int row) {
+        const Color4 t = i >= 0 && i < W ? l0.at(i, row) : mip.texel(0, i, row);
+        for (int c = 0; c < C; ++c) t_minus_a[c] = double(t.v[c]) - anchor_d[c];
+    };
     for (int l = 0; l < region.loops; ++l) {
         const Vec2* v = region.v[l];
         const int n = region.count[l];
@@ -111,26 +129,40 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
                 int row = j;
                 if (!wrap_index(row, H, mip.wrap_v())) {
                     // Black outside the texture: t = 0 across the whole row.
-                    for (int c = 0; c < C; ++c)
-                        integral[c] -= dy * double(anchor.v[c]) * ((i - i_ref) + fx);
+                    for (int c = 0; c < C; ++c) integral[c] -= dy * anchor_d[c] * ((i - i_ref) + fx);
                     return;
                 }
                 if (row == cur_row && i == cur_i + 1) {
-                    for (int c = 0; c < C; ++c) D[c] += double(cur_t.v[c]) - anchor.v[c];
-                    cur_t = mip.texel(0, i, row);
+                    for (int c = 0; c < C; ++c) D[c] += t_minus_a[c];
+                    read_texel(i, row);
                 } else if (row != cur_row || i != cur_i) {
-                    row_sum(mip, rp, i, row, sum);
-                    row_sum(mip, rp, i_ref, row, base);
-                    for (int c = 0; c < C; ++c) D[c] = (sum[c] - base[c]) - double(anchor.v[c]) * (i - i_ref);
-                    cur_t = mip.texel(0, i, row);
+                    const double *at_i = sum, *at_ref = base;
+                    if (ref_inside && i >= 0 && i <= W) {
+                        at_i = rp.at(i, row), at_ref = rp.at(i_ref, row);
+                    } else {
+                        row_sum<C>(mip, rp, i, row, sum);
+                        row_sum<C>(mip, rp, i_ref, row, base);
+                    }
+                    for (int c = 0; c < C; ++c) D[c] = (at_i[c] - at_ref[c]) - anchor_d[c] * (i - i_ref);
+                    read_texel(i, row);
                 }
                 cur_row = row, cur_i = i;
-                for (int c = 0; c < C; ++c)
-                    integral[c] += dy * (D[c] + (double(cur_t.v[c]) - anchor.v[c]) * fx);
+                for (int c = 0; c < C; ++c) integral[c] += dy * (D[c] + t_minus_a[c] * fx);
             });
     }
     for (int c = 0; c < C; ++c) r.color.v[c] = static_cast<float>(anchor.v[c] + integral[c] / region.area);
     return r;
+}
+
+}  // namespace
+
+Sample sample_reference(const MipMap& mip, const Footprint& fp) {
+    switch (mip.channels()) {
+        case 1: return reference_box_mean<1>(mip, fp);
+        case 2: return reference_box_mean<2>(mip, fp);
+        case 3: return reference_box_mean<3>(mip, fp);
+        default: return reference_box_mean<4>(mip, fp);
+    }
 }
 
 Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n) {
