@@ -94,6 +94,10 @@ class WorkerPool {
         return true;
     }
 
+    // Whether a thread is in poll_for_batch().
+    bool polling() const { return polling_.load(std::memory_order_relaxed) > 0; }
+
+  private:
     void serve(uint64_t seen) {
         std::unique_lock<std::mutex> lock(mutex_);
         for (;;) {
@@ -115,9 +119,6 @@ class WorkerPool {
         }
     }
 
-    bool polling() const { return polling_.load(std::memory_order_relaxed) > 0; }
-
-  private:
     // Returns once a batch after `seen` has started, or after worker_spin_us().
     void poll_for_batch(uint64_t seen) {
         const auto spin = std::chrono::microseconds(spin_us.load(std::memory_order_relaxed));
