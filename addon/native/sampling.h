@@ -126,9 +126,9 @@ inline void prefetch_bilinear(const MipMap& mip, int l, Vec2 uv) {
     }
 }
 
-// prepare_trilinear() plans a pixel and asks for its texels at both levels;
-// finish_trilinear() filters it, with the result of sample_trilinear().
-
+// prepare_trilinear() plans a pixel (its TrilinearPending, filters.h) and asks
+// for its texels at both levels; finish_trilinear() filters it, with the
+// result of sample_trilinear().
 inline void prepare_trilinear(const MipMap& mip, TrilinearPending& p) {
     p.lambda = trilinear_lambda(mip, p.fp);
     p.uv = p.fp.center();
