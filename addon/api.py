@@ -217,8 +217,9 @@ def filter(
             texel a corner lies in) or "integer" (I: the nearest texel-grid
             corner; more accurate, as the paper says, at 2-8x MS's table size).
         threads: worker threads at most, 0 = all cores; a small batch takes
-            fewer (each gets at least about 0.1 ms of work). Results are
-            bit-identical for any count.
+            fewer (each gets at least about 0.1 ms of work, a quarter of that
+            while a worker polls between calls: ffmip.worker_spin()). Results
+            are bit-identical for any count.
         weights: FFM table weights, "byte" (the paper's 0..255) or "float".
         isotropy_limit: ffm_adaptive sends a footprint to trilinear when
             trilinear's square (q^2, q the longer derivative in texels) is at

@@ -44,7 +44,6 @@ int64_t pixels_per_worker(Mode mode) {
     return 1024;
 }
 
-
 // Pixels ahead whose corners the batch loop asks the memory system for.
 constexpr int64_t kPrefetchAhead = 16;
 
@@ -92,7 +91,7 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
 // run_batch for a filter in two steps: prepare(pending), once make_footprint
 // has filled pending.fp, for each pixel one ahead of finish(pending), so that
 // what the next pixel reads is on its way from memory while this one is
-// finished. (Trilinear, at a third of FFM's instructions a pixel, gained
+// finished. (Trilinear, at about half of FFM's instructions a pixel, gained
 // nothing more from looking three or seven pixels ahead.)
 template <class Pending, class Prepare, class Finish>
 void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
