@@ -5,7 +5,7 @@ extension. The Blender layer lives in its own subpackages and imports bpy
 only when it is used.
 """
 
-from ._native import Path
+from ._native import FilterPath
 from .api import MODES, TEXEL_LIMIT, FilterResult, MipMap, filter, paper_premise
 from .cache import clear_table_memory, set_cache_directory, table_cache_stats
 from .tables import table_sizes
@@ -17,7 +17,7 @@ __all__ = [
     "MODES",
     "FilterResult",
     "MipMap",
-    "Path",
+    "FilterPath",
     "TEXEL_LIMIT",
     "clear_table_memory",
     "filter",

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from . import api
-from ._native import Path as PathCode
+from ._native import FilterPath as PathCode
 
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)

@@ -109,8 +109,8 @@ def measure(mip, quads, repeats, order):
                 "ns_all": tn / len(quads) * 1e9,
                 "texels": float(res.texels.mean()),
                 "rmse": rmse(sub.colors, ref),
-                # share of the minified pixels per path (ffmip.Path names)
-                "paths": {ffmip.Path(int(c)).name: int(n) / len(sub.path) for c, n in zip(codes, counts)},
+                # share of the minified pixels per path (ffmip.FilterPath names)
+                "paths": {ffmip.FilterPath(int(c)).name: int(n) / len(sub.path) for c, n in zip(codes, counts)},
             }
         )
     base = next(r for r in rows if r["config"] == "trilinear")

@@ -5,11 +5,15 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <stdexcept>
+#include <type_traits>
 
 #include "filter.h"
 #include "mipmap.h"
+#include "options.h"
 #include "parallel.h"
 #include "tables.h"
 
@@ -51,11 +55,100 @@ int64_t check_quads(const F64& quads) {
     return quads.shape(0);
 }
 
+// Whether a field's value lies in its options.h range (NaN fails every bound).
+template <class T>
+bool in_range(T value, double minimum, double maximum, IntChoices choices) {
+    if constexpr (std::is_same_v<T, double>) {
+        if (!std::isfinite(value)) return false;
+    }
+    if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+        const double v = static_cast<double>(value);
+        if (!std::isnan(minimum) && !(v >= minimum)) return false;
+        if (!std::isnan(maximum) && !(v <= maximum)) return false;
+        if (choices.values && std::find(choices.values, choices.values + choices.count, value) ==
+                                  choices.values + choices.count)
+            return false;
+    }
+    return true;
+}
+
+// Re-checks every field's range (ffmip's Python layer checks them first, with
+// friendlier messages): out-of-range budgets would index past tables and buffers.
+void check_options(const FilterOptions& opt) {
+#define FFMIP_CHECK_FIELD(type, name, default_value, minimum, maximum, choices, doc) \
+    if (!in_range(opt.name, minimum, maximum, choices))                             \
+        throw std::invalid_argument("FilterOptions." #name " is out of its range (options.h)");
+    FFMIP_FILTER_OPTION_FIELDS(FFMIP_CHECK_FIELD)
+#undef FFMIP_CHECK_FIELD
+}
+
+// The Python kind of a field of C++ type T.
+template <class T>
+const char* kind_of() {
+    if constexpr (std::is_enum_v<T>) return "enum";
+    else if constexpr (std::is_same_v<T, bool>) return "bool";
+    else if constexpr (std::is_integral_v<T>) return "int";
+    else return "float";
+}
+
+// A bound as Python: None where there is none, an int for an int field.
+template <class T>
+py::object bound(double value) {
+    if (std::isnan(value)) return py::none();
+    if constexpr (std::is_integral_v<T>) return py::int_(static_cast<long long>(value));
+    else return py::float_(value);
+}
+
+// One field's metadata (see filter_option_fields' docstring below).
+template <class T>
+py::dict field_info(const char* name, const T& default_value, double minimum, double maximum,
+                    IntChoices choices, const char* doc) {
+    py::dict d;
+    d["name"] = name;
+    d["kind"] = kind_of<T>();
+    py::object choice_list = py::none();
+    if constexpr (std::is_enum_v<T>) {
+        // Enum defaults and choices are the bound enum's Python member names.
+        const py::object member = py::cast(default_value);
+        d["default"] = member.attr("name");
+        py::list names;
+        for (const auto& item : member.get_type().attr("__members__").cast<py::dict>()) names.append(item.first);
+        choice_list = py::tuple(names);
+    } else {
+        d["default"] = default_value;
+        if (choices.values) {
+            py::list values;
+            for (int k = 0; k < choices.count; ++k) values.append(choices.values[k]);
+            choice_list = py::tuple(values);
+        }
+    }
+    d["doc"] = doc;
+    d["choices"] = choice_list;
+    d["minimum"] = bound<T>(minimum);
+    d["maximum"] = bound<T>(maximum);
+    return d;
+}
+
+py::list filter_option_fields() {
+    const FilterOptions defaults;
+    py::list fields;
+#define FFMIP_FIELD_INFO(type, name, default_value, minimum, maximum, choices, doc) \
+    fields.append(field_info<type>(#name, defaults.name, minimum, maximum, choices, doc));
+    FFMIP_FILTER_OPTION_FIELDS(FFMIP_FIELD_INFO)
+#undef FFMIP_FIELD_INFO
+    return fields;
+}
+
+// Binds an options.h enum whose values are 0, 1, ... in the order of names.
+template <class E, size_t N>
+void bind_enum(py::module_& m, const char* python_name, const char* const (&names)[N]) {
+    py::enum_<E> e(m, python_name);
+    for (size_t k = 0; k < N; ++k) e.value(names[k], static_cast<E>(k));
+}
+
 py::tuple filter(const MipMap& mip, const F64& quads, const FilterOptions& opt) {
     const int64_t n = check_quads(quads);
-    if (!valid_M(opt.M)) throw std::invalid_argument("M must be 8, 16, 32 or 64");
-    if (opt.supersample < 1 || opt.fa_max_probes < 1 || !(opt.ewa_max_anisotropy >= 1))
-        throw std::invalid_argument("supersample and fa_max_probes must be >= 1, ewa_max_anisotropy >= 1");
+    check_options(opt);
     py::array_t<float> colors({n, static_cast<int64_t>(mip.channels())});
     py::array_t<float> level(n);
     py::array_t<int32_t> texels(n);
@@ -137,52 +230,37 @@ PYBIND11_MODULE(_native, m) {
     register_raster(m);
 
     py::enum_<Wrap>(m, "Wrap").value("repeat", Wrap::Repeat).value("clamp", Wrap::Clamp).value("black", Wrap::Black);
-    py::enum_<Snapping>(m, "Snapping").value("midpoint", Snapping::Midpoint).value("integer", Snapping::Integer);
-    py::enum_<Collapsed>(m, "Collapsed").value("midline", Collapsed::Midline).value("box", Collapsed::Box);
-    py::enum_<ExactWindow>(m, "ExactWindow").value("eq11", ExactWindow::Eq11).value("fit", ExactWindow::Fit);
-    py::enum_<Mode>(m, "Mode")
-        .value("nearest", Mode::Nearest)
-        .value("bilinear", Mode::Bilinear)
-        .value("trilinear", Mode::Trilinear)
-        .value("footprint_assembly", Mode::FootprintAssembly)
-        .value("ffm", Mode::FFM)
-        .value("ffm_adaptive", Mode::FFMAdaptive)
-        .value("ffm_exact", Mode::FFMExact)
-        .value("ewa", Mode::EWA)
-        .value("reference", Mode::Reference)
-        .value("supersample", Mode::Supersample);
-    py::enum_<Path>(m, "Path")
-        .value("NEAREST", Path::Nearest)
-        .value("BILINEAR", Path::Bilinear)
-        .value("TRILINEAR", Path::Trilinear)
-        .value("FOOTPRINT_ASSEMBLY", Path::FootprintAssembly)
-        .value("FFM", Path::FFM)
-        .value("FFM_TWO_WINDOWS", Path::FFMTwoWindows)
-        .value("FFM_COLLAPSED", Path::FFMCollapsed)
-        .value("FFM_EXACT", Path::FFMExact)
-        .value("EWA", Path::EWA)
-        .value("REFERENCE", Path::Reference)
-        .value("SUPERSAMPLE", Path::Supersample)
-        .value("DEGENERATE", Path::Degenerate)
-        .value("LEVEL_FALLBACK", Path::LevelFallback)
-        .value("FFM_MIDLINE", Path::FFMMidline)
-        .value("INVALID", Path::Invalid);
+    bind_enum<Mode>(m, "Mode", kModeNames);
+    bind_enum<Snapping>(m, "Snapping", kSnappingNames);
+    bind_enum<Collapsed>(m, "Collapsed", kCollapsedNames);
+    bind_enum<ExactWindow>(m, "ExactWindow", kExactWindowNames);
+    py::enum_<FilterPath>(m, "FilterPath")
+        .value("NEAREST", FilterPath::Nearest)
+        .value("BILINEAR", FilterPath::Bilinear)
+        .value("TRILINEAR", FilterPath::Trilinear)
+        .value("FOOTPRINT_ASSEMBLY", FilterPath::FootprintAssembly)
+        .value("FFM", FilterPath::FFM)
+        .value("FFM_TWO_WINDOWS", FilterPath::FFMTwoWindows)
+        .value("FFM_COLLAPSED", FilterPath::FFMCollapsed)
+        .value("FFM_EXACT", FilterPath::FFMExact)
+        .value("EWA", FilterPath::EWA)
+        .value("REFERENCE", FilterPath::Reference)
+        .value("SUPERSAMPLE", FilterPath::Supersample)
+        .value("DEGENERATE", FilterPath::Degenerate)
+        .value("LEVEL_FALLBACK", FilterPath::LevelFallback)
+        .value("FFM_MIDLINE", FilterPath::FFMMidline)
+        .value("INVALID", FilterPath::Invalid);
 
-    py::class_<FilterOptions>(m, "FilterOptions")
-        .def(py::init<>())
-        .def_readwrite("mode", &FilterOptions::mode)
-        .def_readwrite("M", &FilterOptions::M)
-        .def_readwrite("snapping", &FilterOptions::snapping)
-        .def_readwrite("byte_weights", &FilterOptions::byte_weights)
-        .def_readwrite("isotropy_limit", &FilterOptions::isotropy_limit)
-        .def_readwrite("two_windows", &FilterOptions::two_windows)
-        .def_readwrite("collapsed", &FilterOptions::collapsed)
-        .def_readwrite("midline_width", &FilterOptions::midline_width)
-        .def_readwrite("exact_window", &FilterOptions::exact_window)
-        .def_readwrite("ewa_max_anisotropy", &FilterOptions::ewa_max_anisotropy)
-        .def_readwrite("fa_max_probes", &FilterOptions::fa_max_probes)
-        .def_readwrite("supersample", &FilterOptions::supersample)
-        .def_readwrite("threads", &FilterOptions::threads);
+    py::class_<FilterOptions> options(m, "FilterOptions");
+    options.def(py::init<>());
+#define FFMIP_BIND_FIELD(type, name, default_value, minimum, maximum, choices, doc) \
+    options.def_readwrite(#name, &FilterOptions::name, doc);
+    FFMIP_FILTER_OPTION_FIELDS(FFMIP_BIND_FIELD)
+#undef FFMIP_BIND_FIELD
+    m.def("filter_option_fields", &filter_option_fields,
+          "FilterOptions' fields in struct order, as dicts: name, kind (enum, int, float or bool), "
+          "default (an enum's as its member name), doc, choices (a tuple or None), minimum and "
+          "maximum (inclusive, None where unbounded). From options.h.");
 
     py::class_<MipMap, std::shared_ptr<MipMap>>(m, "MipMap")
         .def(py::init(&make_mipmap), py::arg("texels"), py::arg("wrap_u"), py::arg("wrap_v"))

@@ -81,10 +81,10 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
     }
     const Vec2 center = fp.center();
     Sample r;
-    r.path = Path::EWA;
+    r.path = FilterPath::EWA;
     if (!(minor_len > 0)) {  // a point
         r.color = bilinear_at(mip, 0, center, r.texels);
-        r.path = Path::Bilinear;
+        r.path = FilterPath::Bilinear;
         return r;
     }
     const double lambda = std::clamp(std::log2(minor_len), 0.0, static_cast<double>(mip.levels() - 1));

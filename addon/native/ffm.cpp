@@ -452,7 +452,7 @@ struct Midline {
 // perspective needle's wide near end counts for more, as in its box mean);
 // ends with no width, as a segment's, weigh length alone. A midline of no
 // length gives the texel it lies in.
-Sample midline_mean(const MipMap& mip, int l, const Midline& m, Path path) {
+Sample midline_mean(const MipMap& mip, int l, const Midline& m, FilterPath path) {
     Sample r;
     r.level = static_cast<float>(l);
     r.path = path;
@@ -494,7 +494,7 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     std::optional<Midline> midline;
     if (opt_.midline_width > 0) {
         midline.emplace(at_level(q0, p.level));
-        if (midline->thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, *midline, Path::FFMMidline);
+        if (midline->thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, *midline, FilterPath::FFMMidline);
     }
     Sample r;
     r.level = static_cast<float>(p.level);
@@ -508,13 +508,13 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
         r.color = mip_.texel(p.level, p.x0, p.y0);
         r.texels = 1;
-        r.path = Path::FFMCollapsed;
+        r.path = FilterPath::FFMCollapsed;
         return r;
     }
     int tri[2][3];
     const bool has_area = !one_line && split(p, tri);
     r.texels = opt_.M;
-    r.path = Path::FFM;
+    r.path = FilterPath::FFM;
     if (has_area) {
         const WeightTable& t = table(p.shape);
         auto corners = [&](int k, int c) { return p.pos[tri[k][c]]; };
@@ -531,11 +531,11 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
         const Box2i span = texel_span(p, opt_.snapping);
         r.color = span_box(mip_, p.level, span);
         r.texels = (span.w + 1) * (span.h + 1);
-        r.path = Path::FFMCollapsed;
+        r.path = FilterPath::FFMCollapsed;
         return r;
     }
     if (!midline) midline.emplace(at_level(q0, p.level));
-    return midline_mean(mip_, p.level, *midline, Path::FFMCollapsed);
+    return midline_mean(mip_, p.level, *midline, FilterPath::FFMCollapsed);
 }
 
 namespace {
@@ -547,7 +547,7 @@ Quad to_level0(const MipMap& mip, const Quad& uv) {
 
 Sample level_fallback(const MipMap& mip, const Footprint& fp) {
     Sample r = sample_trilinear(mip, fp);
-    r.path = Path::LevelFallback;
+    r.path = FilterPath::LevelFallback;
     return r;
 }
 
@@ -642,7 +642,7 @@ Sample FFMFilter::finish_adaptive(const AdaptivePending& pending) {
             r.color = lerp(s0.color, s1.color, f);
             r.level = s0.level + (s1.level - s0.level) * f;
             r.texels = s0.texels + s1.texels;
-            r.path = Path::FFMTwoWindows;
+            r.path = FilterPath::FFMTwoWindows;
             return r;
         }
     }
@@ -675,7 +675,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
 
     Sample r;
     r.level = static_cast<float>(level);
-    r.path = Path::FFMExact;
+    r.path = FilterPath::FFMExact;
     auto coverage = [&](int x, int y) { return static_cast<float>(grid.coverage(x, y)); };
     if (!window_mean(mip_, level, x0, y0, w, h, coverage, r.color, r.texels)) r.color = mip_.texel(level, x0, y0);
     return r;

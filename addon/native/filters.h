@@ -9,6 +9,7 @@
 #include "filter.h"
 #include "footprint.h"
 #include "mipmap.h"
+#include "tables.h"
 
 namespace ffmip {
 
@@ -17,7 +18,7 @@ struct Sample {
     Color4 color;
     float level = 0.f;    // MIP level used, fractional where two are blended
     int32_t texels = 0;   // texels fetched
-    Path path = Path::Invalid;
+    FilterPath path = FilterPath::Invalid;
 };
 
 // Asks the memory system for the cache line holding address; no effect

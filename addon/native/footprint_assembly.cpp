@@ -51,7 +51,7 @@ Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max
     const double lambda = probe > 1 ? std::min(std::log2(probe), static_cast<double>(mip.levels() - 1)) : 0.0;
 
     Sample r;
-    r.path = Path::FootprintAssembly;
+    r.path = FilterPath::FootprintAssembly;
     r.level = static_cast<float>(lambda);
     const Vec2 center = fp.center();
     auto probe_at = [&](int k) {

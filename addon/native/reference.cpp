@@ -50,7 +50,7 @@ void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) 
 Sample edge_mean(const MipMap& mip, int l, const Quad& q) {
     Sample r;
     r.level = static_cast<float>(l);
-    r.path = Path::Degenerate;
+    r.path = FilterPath::Degenerate;
     // Anchor at the corners' mean and sums in double: relabelling the corners
     // reorders the edges, and this keeps the result the same to the last bit.
     const Vec2 m = corner_mean(q);
@@ -96,7 +96,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     const Color4 anchor = mip.texel(0, static_cast<int>(std::floor(c.x * s.x)), static_cast<int>(std::floor(c.y * s.y)));
     double integral[4] = {0, 0, 0, 0};
     Sample r;
-    r.path = Path::Reference;
+    r.path = FilterPath::Reference;
     // D(i) = sum of (t - anchor) over columns i_ref .. i-1 of the current row.
     // Consecutive pieces of an edge mostly step one column within a row, so D
     // is carried along (exactly zero on a constant texture) and the row sums
@@ -168,7 +168,7 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp) {
 Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n) {
     const Vec2* p = fp.uv.p;
     Sample r;
-    r.path = Path::Supersample;
+    r.path = FilterPath::Supersample;
     // Stratum centres mapped bilinearly onto the quad: the same point set for any
     // starting corner or orientation.
     auto at = [&](int a, int b) {

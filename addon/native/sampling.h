@@ -87,14 +87,14 @@ inline Sample sample_nearest(const MipMap& mip, const Footprint& fp) {
     const Vec2 c = fp.center();
     r.color = mip.texel(0, static_cast<int>(std::floor(c.x * s.x)), static_cast<int>(std::floor(c.y * s.y)));
     r.texels = 1;
-    r.path = Path::Nearest;
+    r.path = FilterPath::Nearest;
     return r;
 }
 
 inline Sample sample_bilinear(const MipMap& mip, const Footprint& fp) {
     Sample r;
     r.color = bilinear_at(mip, 0, fp.center(), r.texels);
-    r.path = Path::Bilinear;
+    r.path = FilterPath::Bilinear;
     return r;
 }
 
@@ -103,7 +103,7 @@ inline Sample trilinear_sample(const MipMap& mip, double lambda, Vec2 uv) {
     Sample r;
     r.color = trilinear_at(mip, lambda, uv, r.texels);
     r.level = static_cast<float>(lambda);
-    r.path = Path::Trilinear;
+    r.path = FilterPath::Trilinear;
     return r;
 }
 

@@ -1,10 +1,12 @@
 #include "tables.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -15,7 +17,7 @@
 
 namespace ffmip {
 
-bool valid_M(int M) { return M == 8 || M == 16 || M == 32 || M == 64; }
+bool valid_M(int M) { return std::find(std::begin(kWindowTexels), std::end(kWindowTexels), M) != std::end(kWindowTexels); }
 
 std::vector<std::pair<int, int>> window_shapes(int M) {
     std::vector<std::pair<int, int>> shapes;

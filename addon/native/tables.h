@@ -19,20 +19,16 @@
 #include <string>
 #include <vector>
 
+#include "options.h"
 #include "vec2.h"
 
 namespace ffmip {
-
-enum class Snapping : uint8_t {
-    Midpoint,  // MS: a corner moves to the mid-point of the texel it lies in (a b positions)
-    Integer,   // I: a corner moves to the nearest texel-grid corner ((a + 1) (b + 1) positions)
-};
 
 // The window shapes FFM uses for a given M: every a x b with a b = M, a and b
 // powers of two and at least 2 ("tables with height or width of only one
 // texel make no sense"), both orientations, a along u.
 std::vector<std::pair<int, int>> window_shapes(int M);
-bool valid_M(int M);  // 8, 16, 32, 64
+bool valid_M(int M);  // one of options.h's kWindowTexels
 
 // Snap positions along an axis of n window texels: their n mid-points (MS),
 // or the n + 1 grid lines that bound them (I).

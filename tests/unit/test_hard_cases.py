@@ -13,7 +13,7 @@ import ffmip
 import reference_impl as R
 from helpers import ALL_MODES, levels_of, random_texture
 
-P = ffmip.Path
+P = ffmip.FilterPath
 VALID_PATHS = {int(p) for p in P.__members__.values()}
 
 
@@ -170,7 +170,7 @@ def test_corners_inside_the_coordinate_limit_are_valid(mode):
     x = 2.0**27 / 8192
     q = np.array([[[x, 0.2], [x + 1 / 8192, 0.2], [x + 1 / 8192, 0.7], [x, 0.7]]])
     r = ffmip.filter(mip, q, mode=mode)
-    assert int(r.path[0]) != int(P.INVALID), ffmip.Path(int(r.path[0]))
+    assert int(r.path[0]) != int(P.INVALID), ffmip.FilterPath(int(r.path[0]))
     assert tex[:, -1, 0].min() - 1e-6 <= r.colors[0, 0] <= tex[:, -1, 0].max() + 1e-6
 
 
@@ -184,7 +184,7 @@ def test_repeat_far_from_the_origin_on_a_large_texture(mode, u):
     q = np.array([[[0.3, 0.2], [0.3 + 4 / 8192, 0.2], [0.3 + 4 / 8192, 0.7], [0.3, 0.7]]])
     a = ffmip.filter(mip, q, mode=mode)
     b = ffmip.filter(mip, q + [u, 0], mode=mode)
-    assert int(b.path[0]) == int(a.path[0]), (ffmip.Path(int(a.path[0])), ffmip.Path(int(b.path[0])))
+    assert int(b.path[0]) == int(a.path[0]), (ffmip.FilterPath(int(a.path[0])), ffmip.FilterPath(int(b.path[0])))
     assert abs(float(a.colors[0, 0]) - float(b.colors[0, 0])) < 1e-4
 
 
@@ -290,7 +290,7 @@ def test_collapsed_footprint_with_float_weights_is_the_documented_box():
     for quad in quads:
         for weights in ("byte", "float"):
             r = ffmip.filter(mip, _uv(quad, 16, 16)[None], mode="ffm", M=16, weights=weights, collapsed="box")
-            got.append((quad, weights, float(r.colors[0, 0]), ffmip.Path(int(r.path[0])).name))
+            got.append((quad, weights, float(r.colors[0, 0]), ffmip.FilterPath(int(r.path[0])).name))
     bad = [g for g in got if g[2] != pytest.approx(want, abs=1e-4) or g[3] != "FFM_COLLAPSED"]
     assert not bad, f"expected {want} via FFM_COLLAPSED; got {bad}"
 
@@ -305,11 +305,11 @@ def test_footprint_inside_one_texel_is_that_texel(collapsed):
     mip = ffmip.MipMap(tex, "clamp")
     inside = [[6.1, 3.2], [6.9, 3.1], [6.8, 3.9], [6.2, 3.7]]
     r = ffmip.filter(mip, _uv(inside, 16, 16)[None], mode="ffm", M=16, collapsed=collapsed)
-    assert ffmip.Path(int(r.path[0])).name == "FFM_COLLAPSED"
+    assert ffmip.FilterPath(int(r.path[0])).name == "FFM_COLLAPSED"
     assert (r.level[0], r.texels[0], r.colors[0, 0]) == (0.0, 1, tex[3, 6])
     across = [[6.6, 3.2], [7.4, 3.1], [7.3, 3.4], [6.7, 3.3]]
     r = ffmip.filter(mip, _uv(across, 16, 16)[None], mode="ffm", M=16, collapsed=collapsed)
-    assert ffmip.Path(int(r.path[0])).name == "FFM_COLLAPSED"
+    assert ffmip.FilterPath(int(r.path[0])).name == "FFM_COLLAPSED"
     if collapsed == "box":
         assert r.texels[0] == 2 and r.colors[0, 0] == pytest.approx((tex[3, 6] + tex[3, 7]) / 2)
     else:
@@ -375,7 +375,7 @@ def test_collapsed_needle_weighs_its_wide_end_as_its_area_does(start, reverse):
     if reverse:
         quad = quad[::-1]
     r = ffmip.filter(mip, _uv(quad, 16, 16)[None], mode="ffm", M=16)
-    assert ffmip.Path(int(r.path[0])) == P.FFM_COLLAPSED and r.level[0] == 0
+    assert ffmip.FilterPath(int(r.path[0])) == P.FFM_COLLAPSED and r.level[0] == 0
 
     def area(x0, x1):  # of the trapezoid between x0 and x1
         width = lambda x: 0.1 + 0.2 * (x - 0.25) / 7.5  # noqa: E731
@@ -451,7 +451,7 @@ def test_needle_outgrowing_the_bracketing_shapes_still_uses_a_window():
     mip = ffmip.MipMap(random_texture(3, 5, 1, seed=11), "repeat")
     q = (np.array([(0, 0), (13, -3.25), (13, -3.25), (0, 0)], np.float64) / [5, 3])[None]
     r = ffmip.filter(mip, q, mode="ffm", M=16)
-    assert int(r.path[0]) in (int(ffmip.Path.FFM), int(ffmip.Path.FFM_COLLAPSED)), ffmip.Path(int(r.path[0]))
+    assert int(r.path[0]) in (int(ffmip.FilterPath.FFM), int(ffmip.FilterPath.FFM_COLLAPSED)), ffmip.FilterPath(int(r.path[0]))
     assert int(r.level[0]) == mip.levels - 1
 
 

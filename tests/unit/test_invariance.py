@@ -64,7 +64,7 @@ EWA_LUT_TOL = 0.02
 def _compare(mode, a, b, mask=None, tol=TOL, touch=False):
     if touch and mode in LABEL_EXACT:
         # the trilinear fallback samples at the centre (see CENTRE_MODES)
-        fb = int(ffmip.Path.LEVEL_FALLBACK)
+        fb = int(ffmip.FilterPath.LEVEL_FALLBACK)
         keep = (a.path != fb) & (b.path != fb)
         a = type(a)(a.colors[keep], a.level[keep], a.texels[keep], a.path[keep])
         b = type(b)(b.colors[keep], b.level[keep], b.texels[keep], b.path[keep])
@@ -264,6 +264,6 @@ def test_two_window_split_tie_does_not_depend_on_labels():
     q = (np.array([(-1, 1), (0, 0), (-1, -1), (-8, 0)], np.float64) / 16)[None]
     got = [ffmip.filter(mip, x, mode="ffm_adaptive", M=8) for x in
            (q, np.roll(q, 1, 1), np.roll(q, 2, 1), np.roll(q, 3, 1), q[:, ::-1])]
-    assert all(int(r.path[0]) == int(ffmip.Path.FFM_TWO_WINDOWS) for r in got)
+    assert all(int(r.path[0]) == int(ffmip.FilterPath.FFM_TWO_WINDOWS) for r in got)
     cols = np.array([r.colors[0] for r in got])
     assert np.abs(cols - cols[0]).max() < 2e-5, cols

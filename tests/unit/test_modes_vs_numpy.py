@@ -75,9 +75,9 @@ def test_nearest_bilinear_trilinear_match_numpy(wrap, h, w):
     assert np.isin(rt.texels, [4, 8]).all()
     frac = rt.level != np.floor(rt.level)
     assert (rt.texels[frac] == 8).all() and (rt.texels[~frac] == 4).all()
-    assert (rn.path == int(ffmip.Path.NEAREST)).all()
-    assert (rb.path == int(ffmip.Path.BILINEAR)).all()
-    assert (rt.path == int(ffmip.Path.TRILINEAR)).all()
+    assert (rn.path == int(ffmip.FilterPath.NEAREST)).all()
+    assert (rb.path == int(ffmip.FilterPath.BILINEAR)).all()
+    assert (rt.path == int(ffmip.FilterPath.TRILINEAR)).all()
 
 
 def test_trilinear_level_is_exact_at_powers_of_two():
@@ -120,7 +120,7 @@ def test_reference_matches_polygon_clipping_on_convex_quads(wrap, h, w):
     mip = ffmip.MipMap(tex, wrap)
     q = convex_quads(80, w, h, seed=11, size=(0.2, 12.0), centre=(-0.5, 1.5))
     r = ffmip.filter(mip, q, mode="reference")
-    assert (r.path == int(ffmip.Path.REFERENCE)).all()
+    assert (r.path == int(ffmip.FilterPath.REFERENCE)).all()
     for k in range(len(q)):
         np.testing.assert_allclose(r.colors[k], R.box_mean(mip.level(0), q[k], wrap, wrap), atol=2e-6)
 
@@ -225,7 +225,7 @@ def test_ffm_float_weights_match_numpy_reimplementation(M, snapping, wrap):
     mism = []
     for k in range(len(q)):
         d = R.ffm(levels, q[k], M, snapping, "float", wrap, wrap)
-        assert ffmip.Path(int(r.path[k])).name == d["path"] or mism.append((k, d["path"], int(r.path[k])))
+        assert ffmip.FilterPath(int(r.path[k])).name == d["path"] or mism.append((k, d["path"], int(r.path[k])))
         assert r.level[k] == d["level"]
         if d["texels"] is not None:
             assert r.texels[k] == d["texels"]
@@ -246,12 +246,12 @@ def test_ffm_midline_width_matches_numpy(M, width):
     q = np.concatenate([mixed_quads(80, w, h, seed=M), convex_quads(80, w, h, seed=M, size=(0.2, 4.0), aspect=(4.0, 64.0))])
     r = ffmip.filter(mip, q, mode="ffm", M=M, weights="float", midline_width=width)
     plain = ffmip.filter(mip, q, mode="ffm", M=M, weights="float")
-    thin = r.path == int(ffmip.Path.FFM_MIDLINE)
+    thin = r.path == int(ffmip.FilterPath.FFM_MIDLINE)
     assert 5 <= thin.sum() <= len(q) - 5, "the set must have thin and wide footprints"
     np.testing.assert_array_equal(r.colors[~thin], plain.colors[~thin])
     for k in range(len(q)):
         d = R.ffm(levels, q[k], M, "midpoint", "float", "repeat", "repeat", midline_width=width)
-        assert ffmip.Path(int(r.path[k])).name == d["path"], k
+        assert ffmip.FilterPath(int(r.path[k])).name == d["path"], k
         assert r.level[k] == d["level"]
         np.testing.assert_allclose(r.colors[k], d["color"], atol=2e-5)
 
@@ -277,7 +277,7 @@ def test_ffm_byte_weights_match_numpy_reimplementation(M, snapping):
         d = R.ffm(levels, q[k], M, snapping, "float", "repeat", "repeat")
         assert r.level[k] == d["level"]
         if d["path"] == "LEVEL_FALLBACK":
-            assert int(r.path[k]) == int(ffmip.Path.LEVEL_FALLBACK)
+            assert int(r.path[k]) == int(ffmip.FilterPath.LEVEL_FALLBACK)
             continue
         a, b = d["shape"] if "shape" in d else R.plan(levels, R.period_shift(q[k], "repeat", "repeat") * [w, h], M, snapping, True)[1:]
         tab = byte_table(a, b)
@@ -286,9 +286,9 @@ def test_ffm_byte_weights_match_numpy_reimplementation(M, snapping):
             if i != j and j != kk:
                 ws += tab[R.triple_index(i, j, kk)]
         if not (ws > 0).any():
-            assert int(r.path[k]) == int(ffmip.Path.FFM_COLLAPSED)
+            assert int(r.path[k]) == int(ffmip.FilterPath.FFM_COLLAPSED)
             continue
-        assert int(r.path[k]) == int(ffmip.Path.FFM)
+        assert int(r.path[k]) == int(ffmip.FilterPath.FFM)
         l = d["level"]
         qs = R.period_shift(q[k], "repeat", "repeat")
         hl, wl = levels[l].shape[:2]
@@ -311,9 +311,9 @@ def test_ffm_exact_matches_numpy_coverage(window, M, wrap):
     for k in range(len(q)):
         d = R.ffm_exact(levels, q[k], M, window, wrap, wrap)
         if d is None:
-            assert int(r.path[k]) == int(ffmip.Path.LEVEL_FALLBACK)
+            assert int(r.path[k]) == int(ffmip.FilterPath.LEVEL_FALLBACK)
             continue
-        assert int(r.path[k]) == int(ffmip.Path.FFM_EXACT)
+        assert int(r.path[k]) == int(ffmip.FilterPath.FFM_EXACT)
         assert r.level[k] == d[1]
         np.testing.assert_allclose(r.colors[k], d[0], atol=2e-6)
         checked += 1
@@ -333,7 +333,7 @@ def test_ffm_adaptive_follows_the_documented_policy():
     one = ffmip.filter(mip, q, mode="ffm_adaptive", two_windows=False)
     fixed = ffmip.filter(mip, q, mode="ffm")
     r = res["ffm_adaptive"]
-    P = ffmip.Path
+    P = ffmip.FilterPath
     for k in range(len(q)):
         r1, r2 = R.derivatives(R.period_shift(q[k], "repeat", "repeat"))
         qq = max(np.hypot(*(r1 * [w, h])), np.hypot(*(r2 * [w, h])))
@@ -403,7 +403,7 @@ def test_footprint_assembly_matches_numpy(wrap, max_probes):
         np.testing.assert_allclose(r.colors[k], col, atol=2e-5)
         assert r.level[k] == pytest.approx(lam, abs=1e-5)
         assert r.texels[k] <= 8 * probes
-    assert int(r.path[0]) == int(ffmip.Path.FOOTPRINT_ASSEMBLY)
+    assert int(r.path[0]) == int(ffmip.FilterPath.FOOTPRINT_ASSEMBLY)
 
 
 @pytest.mark.parametrize("wrap_u,wrap_v", [("repeat", "clamp"), ("black", "repeat"), ("clamp", "black")])
@@ -440,7 +440,7 @@ def test_footprints_too_large_for_any_window_fall_back_to_trilinear(mode):
     q = c + shape * size
     r = ffmip.filter(mip, q, mode=mode)
     tri = ffmip.filter(mip, q, mode="trilinear")
-    fb = r.path == int(ffmip.Path.LEVEL_FALLBACK)
+    fb = r.path == int(ffmip.FilterPath.LEVEL_FALLBACK)
     assert fb.sum() > 25, np.unique(r.path)
     assert np.array_equal(r.colors[fb], tri.colors[fb]) and np.array_equal(r.level[fb], tri.level[fb])
 
@@ -508,7 +508,7 @@ def test_ffm_and_ffm_exact_match_numpy_on_lattice_corners(corners, denom, M, sna
     q = np.array(corners, np.float64) / denom / [w, h]
     r = ffmip.filter(mip, q[None], mode="ffm", M=M, snapping=snapping, weights="float")
     d = R.ffm(levels, q, M, snapping, "float", wrap, wrap)
-    assert ffmip.Path(int(r.path[0])).name == d["path"]
+    assert ffmip.FilterPath(int(r.path[0])).name == d["path"]
     assert r.level[0] == pytest.approx(d["level"], abs=1e-5)
     np.testing.assert_allclose(r.colors[0], d["color"], atol=1e-5)
     qt = R.period_shift(q, wrap, wrap) * [w, h]

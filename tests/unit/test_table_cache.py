@@ -36,7 +36,7 @@ def _run(mip, weights="byte"):
     before = ffmip.table_cache_stats()
     r = ffmip.filter(mip, QUAD, mode="ffm", M=8, weights=weights)
     after = ffmip.table_cache_stats()
-    assert int(r.path[0]) == int(ffmip.Path.FFM)
+    assert int(r.path[0]) == int(ffmip.FilterPath.FFM)
     return r, {k: after[k] - before[k] for k in after}
 
 
