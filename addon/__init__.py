@@ -1,24 +1,36 @@
 """ffmip: Fast Footprint MIPmapping for Blender.
 
 The package is bpy-free: ``import ffmip`` needs only numpy and the native
-extension. The Blender layer lives in its own subpackages and imports bpy
-only when it is used.
+extension, and has no side effects (it chooses no cache folder and touches no
+file). This module only re-exports the public API; the Blender layer lives
+in its own subpackages and imports bpy only when it is used.
 """
 
 from ._native import FilterPath
-from .api import MODES, TEXEL_LIMIT, FilterResult, MipMap, filter, paper_premise
+from ._version import __version__
+from .api import TEXEL_LIMIT, FilterResult, MipMap, filter, paper_premise
 from .cache import clear_table_memory, set_cache_directory, table_cache_stats
+from .errors import BakeError, CacheDirectoryError, Error, FootprintError, OptionTypeError, OptionValueError
+from .options import MODES, SNAPPINGS, TABLE_M, WRAPS, FilterOptions
 from .tables import table_sizes
 from .workers import set_worker_spin, worker_spin
 
-from ._version import __version__
-
 __all__ = [
-    "MODES",
-    "FilterResult",
-    "MipMap",
+    "BakeError",
+    "CacheDirectoryError",
+    "Error",
+    "FilterOptions",
     "FilterPath",
+    "FilterResult",
+    "FootprintError",
+    "MODES",
+    "MipMap",
+    "OptionTypeError",
+    "OptionValueError",
+    "SNAPPINGS",
+    "TABLE_M",
     "TEXEL_LIMIT",
+    "WRAPS",
     "clear_table_memory",
     "filter",
     "paper_premise",
@@ -28,17 +40,3 @@ __all__ = [
     "table_sizes",
     "worker_spin",
 ]
-
-
-def register() -> None:
-    """Blender extension entry point: registers the ``ffmip`` command line
-    (``blender -b scene.blend -c ffmip bake ...``). bpy is imported only here."""
-    from .blender import cli
-
-    cli.register()
-
-
-def unregister() -> None:
-    from .blender import cli
-
-    cli.unregister()

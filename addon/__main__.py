@@ -2,7 +2,9 @@
 
 Each command lives in the module that does the work and contributes an
 ``add_command(subparsers)`` function that registers its parser and sets
-``func`` on it.
+``func`` on it. Bad input (an ``ffmip.Error``) ends a command with one line on
+stderr and exit status 2; any other exception is a bug and shows its
+traceback.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import sys
 
 from . import tables
 from .blender import cli as blender_cli
+from .errors import run_command
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -20,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
     tables.add_command(sub)
     blender_cli.add_commands(sub)
     args = parser.parse_args(argv)
-    return args.func(args) or 0
+    return run_command(args.func, args)
 
 
 if __name__ == "__main__":

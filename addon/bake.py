@@ -9,7 +9,9 @@ Per mode and frame it writes, under ``out/<mode>/``:
   writer here, so no image library is needed and the bytes depend only on the
   pixels and zlib);
 - ``frame_NNNN.png``: 8-bit sRGB preview of the same, alpha = mask;
-- ``stats.json``: per frame the wall time, texels per pixel, the MIP level
+- ``stats.json``: the options it ran with (:func:`stats_header`: every
+  ``ffmip.FilterOptions`` field, the wrap and UV map, so
+  :func:`options_from_stats` re-runs it) and per frame the wall time, texels per pixel, the MIP level
   histogram (pixels per whole level, finest first) and the path distribution (for ffm_adaptive: the paper's table,
   pixels by trilinear, by FFM with M texels, by two windows up to 2 M).
 
@@ -33,16 +35,15 @@ from pathlib import Path
 import numpy as np
 
 from . import api
-from ._native import FilterPath as PathCode
+from ._native import FilterPath
+from ._version import __version__
+from .errors import BakeError, Error
+from .options import FilterOptions
 
 _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
-PATH_NAMES = {int(v): name for name, v in PathCode.__members__.items()}
-
-
-class BakeError(ValueError):
-    """A bake cannot run as asked; the message says why."""
+PATH_NAMES = {int(v): name for name, v in FilterPath.__members__.items()}
 
 
 # ---- Colour ------------------------------------------------------------------------
@@ -214,10 +215,10 @@ def view_stats(result: api.FilterResult, mask: np.ndarray, seconds: float | None
     }
     if mode == "ffm_adaptive":
         counts = {
-            "trilinear": int(paths[int(PathCode.TRILINEAR)]),
-            "bilinear": int(paths[int(PathCode.BILINEAR)]),
-            "ffm": int(paths[int(PathCode.FFM)]),
-            "ffm_two_windows": int(paths[int(PathCode.FFM_TWO_WINDOWS)]),
+            "trilinear": int(paths[int(FilterPath.TRILINEAR)]),
+            "bilinear": int(paths[int(FilterPath.BILINEAR)]),
+            "ffm": int(paths[int(FilterPath.FFM)]),
+            "ffm_two_windows": int(paths[int(FilterPath.FFM_TWO_WINDOWS)]),
         }
         counts["other"] = n - sum(counts.values())
         stats["path_distribution"] = {
@@ -228,12 +229,14 @@ def view_stats(result: api.FilterResult, mask: np.ndarray, seconds: float | None
     return stats
 
 
-def filter_view(mip: api.MipMap, quads: np.ndarray, mask: np.ndarray, mode: str, **options):
-    """Filters the masked pixels of a view. Returns (rgba (H, W, 4) float32
-    with alpha = mask, FilterResult of the masked pixels, seconds)."""
+def filter_view(mip: api.MipMap, quads: np.ndarray, mask: np.ndarray, options: FilterOptions | str, /, **fields):
+    """Filters the masked pixels of a view (quads (H, W, 4, 2), mask (H, W))
+    with ``options`` (a FilterOptions or a mode name) and ``fields`` as
+    :func:`ffmip.filter` takes them. Returns (rgba (H, W, 4) float32 with
+    alpha = mask, FilterResult of the masked pixels, seconds)."""
     mask = np.asarray(mask, bool)
     t0 = time.perf_counter()
-    res = api.filter(mip, quads[mask], mode, **options)
+    res = api.filter(mip, quads[mask], options, **fields)
     seconds = time.perf_counter() - t0
     h, w = mask.shape
     rgba = np.zeros((h, w, 4), np.float32)
@@ -294,6 +297,36 @@ def write_stats(out_dir, mode: str, header: dict, frames: list[dict]) -> Path:
     doc = dict(header, mode=mode, frames=frames)
     atomic_write(path, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
     return path
+
+
+def stats_header(options: FilterOptions, *, wrap: str, uv_map: str | None, **fields) -> dict:
+    """What a mode's ``stats.json`` holds besides its frames: the ffmip
+    version, ``options`` (every FilterOptions field, ``options.to_dict()``),
+    ``wrap`` and ``uv_map`` (None: each mesh's active render UV map), and
+    ``fields`` (texture, scene, camera, ...)."""
+    return dict(fields, ffmip=__version__, options=options.to_dict(), wrap=wrap, uv_map=uv_map)
+
+
+def options_from_stats(path) -> tuple[FilterOptions, dict]:
+    """The options a bake ran with, read from one of its ``stats.json``
+    files: (FilterOptions, whose ``mode`` is that file's, {"wrap", "uv_map"}),
+    to re-run it.
+
+    Raises:
+        BakeError: the file cannot be read, is not JSON, or holds no valid
+            options (the message says which and why).
+    """
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as e:
+        raise BakeError(f"cannot read bake statistics {str(path)!r}: {e}") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("options"), dict):
+        raise BakeError(f"{str(path)!r} is not a bake's stats.json (it has no options)")
+    try:
+        options = FilterOptions.from_dict(doc["options"])
+    except Error as e:
+        raise BakeError(f"{str(path)!r}: {e}") from None
+    return options, {"wrap": doc.get("wrap"), "uv_map": doc.get("uv_map")}
 
 
 def check_modes(modes) -> list[str]:

@@ -1,41 +1,73 @@
 """Where the weighting tables are cached on disk.
 
-Tables are cheap to build (milliseconds to a second for M = 64) but are built
-once per process per shape; the disk cache keeps them between runs. Files are
+A table is built once per process per shape, at a cost that grows steeply
+with M (a weight for every texel and every triangle of snap positions); the
+disk cache keeps them between runs. Files are
 keyed by the package version and the table's parameters and verified by a
 checksum on load; a file that fails is rebuilt, never trusted.
+
+Importing ffmip chooses no folder: the first call that needs a table takes
+:func:`default_cache_directory` unless :func:`set_cache_directory` came first,
+so a Blender extension can point the cache at its own user folder in
+``register()`` before anything is filtered.
 """
 
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 from . import _native
 from ._version import __version__
+from .errors import CacheDirectoryError, OptionTypeError
+
+# Whether the table cache's folder has been chosen, by set_cache_directory() or
+# by the first call that needs a table; until then the native cache has none.
+_chosen = False
 
 
 def default_cache_directory() -> Path:
-    """The user's cache folder for ffmip: ``$FFMIP_CACHE_DIR`` if set, else the
-    platform's cache location (XDG on Linux, ``~/Library/Caches`` on macOS,
-    ``%LOCALAPPDATA%`` on Windows) with ``ffmip`` appended."""
+    """The user's cache folder for ffmip: ``$FFMIP_CACHE_DIR`` if set, else
+    ``platformdirs.user_cache_dir("ffmip")`` (``~/.cache/ffmip`` or
+    ``$XDG_CACHE_HOME/ffmip`` on Linux, ``~/Library/Caches/ffmip`` on macOS,
+    ``%LOCALAPPDATA%\\ffmip\\Cache`` on Windows). Creates nothing."""
     override = os.environ.get("FFMIP_CACHE_DIR")
     if override is not None:
         return Path(override)
-    if sys.platform == "win32":
-        base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
-    elif sys.platform == "darwin":
-        base = Path.home() / "Library" / "Caches"
-    else:
-        base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return base / "ffmip"
+    import platformdirs  # only here: choosing the folder is the first table's business
+
+    return Path(platformdirs.user_cache_dir("ffmip", appauthor=False))
 
 
 def set_cache_directory(directory: str | os.PathLike | None) -> None:
-    """Use ``directory`` for the table cache; ``None`` or ``""`` keeps tables in
-    memory only."""
-    _native.set_cache_directory("" if directory is None else os.fspath(directory), __version__)
+    """Use ``directory`` for the table cache from now on; ``None`` or ``""``
+    keeps tables in memory only. The folder is created when the first table is
+    written into it.
+
+    Raises:
+        OptionTypeError: ``directory`` is not a str, path or None.
+        CacheDirectoryError: ``directory`` names an existing file.
+    """
+    global _chosen
+    if directory is None:
+        directory = ""
+    if not isinstance(directory, (str, os.PathLike)):
+        raise OptionTypeError(f"directory must be a str, an os.PathLike or None, got {type(directory).__name__}")
+    directory = os.fspath(directory)
+    if not isinstance(directory, str):
+        raise OptionTypeError(f"directory must be a text path, got {type(directory).__name__}")
+    if directory and os.path.exists(directory) and not os.path.isdir(directory):
+        raise CacheDirectoryError(f"table cache directory {directory!r} is a file, not a folder")
+    _native.set_cache_directory(directory, __version__)
+    _chosen = True
+
+
+def choose_default_directory() -> None:
+    """Gives the table cache :func:`default_cache_directory` unless a folder
+    has been chosen already; every entry point that may need a table calls it
+    first."""
+    if not _chosen:
+        set_cache_directory(default_cache_directory())
 
 
 def table_cache_stats() -> dict:
@@ -48,6 +80,3 @@ def clear_table_memory() -> None:
     """Drops the in-memory tables (the disk cache stays). Call it only while no
     filter call is running."""
     _native.clear_table_memory()
-
-
-set_cache_directory(default_cache_directory())

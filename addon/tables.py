@@ -19,8 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from . import _native
+from .cache import choose_default_directory
+from .errors import OptionValueError
+from .options import TABLE_M, FilterOptions, check_choice
 
-SNAPPINGS = {"midpoint": _native.Snapping.midpoint, "integer": _native.Snapping.integer}
+SNAPPINGS = dict(_native.Snapping.__members__)
 
 # The paper's Table 1, keyed by (M, snapping, a, b) with a <= b: (weights, pointers).
 PAPER_TABLE1 = {
@@ -43,7 +46,7 @@ def configurations() -> list[tuple[int, str, int, int]]:
     """Every table the core can build: (M, snapping, a, b), a x b texels along u, v."""
     return [
         (M, snap, a, b)
-        for M in (8, 16, 32, 64)
+        for M in TABLE_M
         for snap in SNAPPINGS
         for a, b in _native.window_shapes(M)
     ]
@@ -92,8 +95,19 @@ def table_sizes() -> list[dict]:
 def table_weights(M: int, snapping: str, a: int, b: int, precision: str = "float") -> np.ndarray:
     """The complete table: (C(n, 3), M) coverage of each sorted position
     triple over the window's texels (x + y a), float32 fractions of a texel
-    or the paper's uint8 0..255."""
-    return _native.table_weights(M, SNAPPINGS[snapping], a, b, precision == "byte")
+    or the paper's uint8 0..255. ``precision``: "float" or "byte".
+
+    Raises:
+        OptionTypeError / OptionValueError: M or snapping is not a table's,
+        (a, b) not one of ``_native.window_shapes(M)``, or precision unknown.
+    """
+    opt = FilterOptions(M=M, snapping=snapping)
+    check_choice("precision", precision, ("float", "byte"))
+    if (a, b) not in [tuple(s) for s in _native.window_shapes(opt.M)]:
+        shapes = ", ".join(f"{w}x{h}" for w, h in _native.window_shapes(opt.M))
+        raise OptionValueError(f"a x b must be a window shape of M = {opt.M} ({shapes}), got {a}x{b}")
+    choose_default_directory()
+    return _native.table_weights(opt.M, SNAPPINGS[opt.snapping], a, b, precision == "byte")
 
 
 def checksums() -> dict:

@@ -3,10 +3,10 @@ stay awake between calls.
 
 The threads form one pool per process. After its part of a call a thread polls
 for the next call for a while before it sleeps: a sleeping thread is woken
-through the kernel, which cost a call up to about 0.3 ms on the development
-VM (``benchmarks/threads.py``), so calls that follow each other closely start
-on threads already awake. OpenMP runtimes do
-the same (libgomp polls about 300,000 times, Intel's runtime for 200 ms).
+through the kernel, a cost that a small call would pay on every thread it
+uses (``benchmarks/threads.py`` measures it), so calls that follow each other
+closely start on threads already awake. OpenMP runtimes poll before they
+sleep for the same reason.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import math
 import numbers
 
 from . import _native
+from .errors import OptionTypeError, OptionValueError
 
 #: The longest poll set_worker_spin() takes, in seconds.
 MAX_WORKER_SPIN = 1.0
@@ -31,9 +32,9 @@ def set_worker_spin(seconds: float) -> float:
     Polling keeps a core busy: 0 sleeps at once, leaving the core to other
     work between calls. Takes effect from the next call."""
     if isinstance(seconds, bool) or not isinstance(seconds, numbers.Real):
-        raise TypeError(f"seconds must be a number, got {type(seconds).__name__}")
+        raise OptionTypeError(f"seconds must be a number, got {type(seconds).__name__}")
     if not (math.isfinite(seconds) and 0 <= seconds <= MAX_WORKER_SPIN):
-        raise ValueError(f"seconds must be between 0 and {MAX_WORKER_SPIN:g}, got {seconds!r}")
+        raise OptionValueError(f"seconds must be between 0 and {MAX_WORKER_SPIN:g}, got {seconds!r}")
     previous = worker_spin()
     _native.set_worker_spin_us(round(float(seconds) * 1e6))
     return previous

@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import api
 from .. import bake as writer
-from .._version import __version__
+from ..options import FilterOptions, as_options
 from . import scene_footprints as fpm
 from . import images
 
@@ -84,12 +84,11 @@ def bake_scene(
     camera=None,
     objects=None,
     uv_map=None,
-    M: int = 16,
-    snapping: str = "midpoint",
+    options: FilterOptions | None = None,
     wrap: str | None = None,
-    threads: int = 0,
     timing: bool = True,
     progress: bool = True,
+    **fields,
 ) -> BakeResult:
     """Bakes the camera view of ``scene`` with each mode.
 
@@ -103,13 +102,19 @@ def bake_scene(
         modes: list or comma-separated names, or "all".
         frames: see :func:`parse_frames`; default the current frame.
         camera, objects, uv_map: as :func:`ffmip.blender.footprints`.
-        M, snapping: FFM options. wrap: "repeat", "clamp" or "black";
-            default from the Image Texture node's extension (else repeat).
-        threads: 0 = all cores (results do not depend on it).
+        options: the :class:`ffmip.FilterOptions` every mode runs with (its
+            ``mode`` replaced by each of ``modes``); default the defaults.
+            ``threads`` also bounds the rasteriser's threads (results do not
+            depend on it).
+        **fields: FilterOptions fields overriding ``options`` (``M=32``,
+            ``threads=2``, ...).
+        wrap: one of ``ffmip.WRAPS``; default from the Image Texture node's
+            extension (else repeat).
         timing: write wall times into stats.json (False: null, so reruns give
             identical bytes everywhere).
         progress: a progress bar on stderr.
     """
+    opts = as_options(options, **fields)
     modes = writer.check_modes(modes)
     frame_list = parse_frames(frames, scene)
     out = Path(out)
@@ -128,19 +133,17 @@ def bake_scene(
         if img is not None:
             import bpy
 
-            names = fpm._target_names(scene, objects, img)
+            names = fpm.target_object_names(scene, objects, img)
             wrap = images.image_wrap(img, [bpy.data.objects[n] for n in names])
         else:
             wrap = "repeat"
     mip = api.MipMap(texels[..., :3], wrap=wrap)
     source.update(width=int(texels.shape[1]), height=int(texels.shape[0]))
 
-    header = {
-        "ffmip": __version__,
-        "texture": source,
-        "options": {"M": M, "snapping": snapping, "wrap": wrap, "uv_map": uv_map},
-        "scene": scene.name,
-    }
+    # What every mode's stats.json says besides its frames; each records the
+    # options it ran with, so that the bake can be re-run from it.
+    header = {"texture": source, "scene": scene.name}
+    mode_options = {m: opts.replace(mode=m) for m in modes}
     result = BakeResult(out=out, modes=modes, frames=frame_list, stats={m: [] for m in modes})
     bar = writer.Progress(len(frame_list) * (len(modes) + 1), enabled=progress)
     frame_before = scene.frame_current
@@ -153,20 +156,21 @@ def bake_scene(
                 scene.frame_set(frame)
             t0 = time.perf_counter()
             fp = fpm.footprints(scene, camera=camera, objects=objects, uv_map=uv_map, image=img if objects is None else None,
-                                threads=threads)
+                                threads=opts.threads)
             fp_seconds = time.perf_counter() - t0
             bar.step(f"frame {frame}: footprints")
             header.update(camera=fp.camera, objects=list(fp.objects), size=[fp.shape[1], fp.shape[0]])
             result.mask = fp.mask
             for mode in modes:
-                rgba, res, secs = writer.filter_view(mip, fp.quads, fp.mask, mode, M=M, snapping=snapping, threads=threads)
+                rgba, res, secs = writer.filter_view(mip, fp.quads, fp.mask, mode_options[mode])
                 st = writer.view_stats(res, fp.mask, secs if timing else None, mode=mode, frame=frame)
                 st["clipped_pixels"] = int(fp.clipped.sum())
                 if timing:
                     st["timing"]["footprints_s"] = round(fp_seconds, 6)
                 result.files += writer.write_frame(out, mode, frame, rgba)
                 result.stats[mode].append(st)
-                result.files.append(writer.write_stats(out, mode, header, result.stats[mode]))
+                mode_header = writer.stats_header(mode_options[mode], wrap=wrap, uv_map=uv_map, **header)
+                result.files.append(writer.write_stats(out, mode, mode_header, result.stats[mode]))
                 result.last[mode] = rgba
                 bar.step(f"frame {frame}: {mode}")
                 if wm is not None:

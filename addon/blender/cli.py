@@ -5,17 +5,23 @@
 - ``blender -b scene.blend -c ffmip bake --image NAME ...`` (the command line
   the extension registers with ``bpy.utils.register_cli_command``).
 
-Importing this module does not import bpy; running a command does.
+The bake's filter options are the generated flags of ``ffmip.FilterOptions``
+(one per field but ``mode``: ``--M``, ``--isotropy-limit``, ...); a bake can be
+re-run from one of its ``stats.json`` files with ``--options-from``. Bad
+input ends a command with one line on stderr and exit status 2
+(``ffmip.errors.run_command``). Importing this module does not import bpy;
+running a command does.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from .. import api
 from .. import bake as writer
+from .. import options as filter_options
+from ..errors import run_command
 
 DEMO_DEFAULT_OUT = "ffmip-demo"
 
@@ -27,26 +33,28 @@ def _bake_arguments(p: argparse.ArgumentParser) -> None:
                    "that image still picks the objects and the wrap)")
     p.add_argument("--colorspace", default="auto", choices=("auto", "srgb", "linear"),
                    help="colour space of --image-file (default: auto, from the file)")
-    p.add_argument("--modes", default="all", help=f"comma-separated modes or 'all' (default): {','.join(api.MODES)}")
+    p.add_argument("--modes", help=f"comma-separated modes or 'all' (default: all, or the mode of --options-from): "
+                   f"{','.join(api.MODES)}")
     p.add_argument("--out", default="ffmip-bake", help="output folder (default: ./ffmip-bake)")
     p.add_argument("--frames", help="N, A-B, A-B:STEP or 'scene' (default: the current frame)")
     p.add_argument("--scene", help="scene name (default: the active scene)")
     p.add_argument("--camera", help="camera object (default: the scene's camera)")
     p.add_argument("--objects", help="comma-separated target objects (default: meshes using the image)")
     p.add_argument("--uv-map", help="UV map name (default: each mesh's active render UV map)")
-    p.add_argument("--M", type=int, default=16, choices=api.TABLE_M, help="FFM texels per window (default 16)")
-    p.add_argument("--snapping", default="midpoint", choices=api.SNAPPINGS, help="FFM corner snapping")
     p.add_argument("--wrap", choices=api.WRAPS, help="texture wrap (default: the Image Texture node's extension)")
-    p.add_argument("--threads", type=int, default=0, help="worker threads, 0 = all cores")
+    p.add_argument("--options-from", metavar="STATS_JSON",
+                   help="take the mode, filter options, wrap and UV map from OUT/<mode>/stats.json of an earlier bake "
+                   "(flags given here override them)")
     p.add_argument("--no-timing", action="store_true", help="write null timings, so reruns give identical bytes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    filter_options.add_arguments(p, exclude=("mode",))
 
 
 def add_commands(subparsers) -> None:
     """Registers ``bake`` and ``demo`` on an argparse subparsers object."""
     p = subparsers.add_parser("bake", help="bake a .blend camera view with every filter mode (needs bpy)")
     _bake_arguments(p)
-    p.set_defaults(func=_guarded(run_bake))
+    p.set_defaults(func=run_bake)
     d = subparsers.add_parser("demo", help="the paper's checkerboard scene, baked with every mode (needs bpy)")
     d.add_argument("--out", default=DEMO_DEFAULT_OUT, help=f"output folder (default: ./{DEMO_DEFAULT_OUT})")
     d.add_argument("--size", type=int, default=600, help="image width and height (default 600)")
@@ -55,21 +63,7 @@ def add_commands(subparsers) -> None:
     d.add_argument("--threads", type=int, default=0, help="worker threads, 0 = all cores")
     d.add_argument("--save-blend", action="store_true", help="also save the scene as OUT/checkerboard.blend")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
-    d.set_defaults(func=_guarded(run_demo))
-
-
-def _guarded(run):
-    """``run`` with bad input reported as one line and exit status 2."""
-
-    def guarded(args) -> int:
-        try:
-            return run(args) or 0
-        except ValueError as e:  # BakeError, FootprintError and argument errors
-            print(f"ffmip: error: {e}", file=sys.stderr)
-            return 2
-
-    guarded.__name__ = run.__name__
-    return guarded
+    d.set_defaults(func=run_demo)
 
 
 def _import_bpy():
@@ -83,9 +77,23 @@ def _import_bpy():
     return bpy
 
 
+def _bake_options(args):
+    """(FilterOptions, modes, wrap, uv_map) of a ``bake`` command line: those
+    recorded in ``--options-from``'s stats.json, if given, with the flags given
+    here overriding them."""
+    modes, wrap, uv_map, base = args.modes or "all", args.wrap, args.uv_map, None
+    if args.options_from:
+        base, recorded = writer.options_from_stats(args.options_from)
+        modes = args.modes or base.mode
+        wrap = args.wrap or recorded["wrap"]
+        uv_map = args.uv_map or recorded["uv_map"]
+    return filter_options.options_from_args(args, base), modes, wrap, uv_map
+
+
 def run_bake(args) -> int:
     if not (args.image or args.image_file):
         raise writer.BakeError("give the texture: --image NAME (an image in the .blend) or --image-file PATH")
+    options, modes, wrap, uv_map = _bake_options(args)  # bad options fail before Blender loads
     bpy = _import_bpy()
     from . import bake
 
@@ -102,9 +110,8 @@ def run_bake(args) -> int:
     objects = [o.strip() for o in args.objects.split(",") if o.strip()] if args.objects else None
     res = bake.bake_scene(
         scene, out=args.out, image=args.image, image_file=args.image_file, colorspace=args.colorspace,
-        modes=args.modes, frames=args.frames, camera=args.camera, objects=objects, uv_map=args.uv_map,
-        M=args.M, snapping=args.snapping, wrap=args.wrap, threads=args.threads, timing=not args.no_timing,
-        progress=not args.quiet,
+        modes=modes, frames=args.frames, camera=args.camera, objects=objects, uv_map=uv_map, options=options,
+        wrap=wrap, timing=not args.no_timing, progress=not args.quiet,
     )
     print(f"wrote {len(res.files)} files for {len(res.modes)} modes x {len(res.frames)} frames to {res.out}")
     return 0
@@ -168,7 +175,7 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse's --help and usage errors
         return int(e.code or 0)
-    return args.func(args)
+    return run_command(args.func, args)
 
 
 # ---- Registration of the Blender command line ------------------------------------------

@@ -28,11 +28,7 @@ import bpy
 import numpy as np
 
 from .. import _native
-
-
-class FootprintError(ValueError):
-    """The scene cannot give footprints (no camera, panoramic camera, a mesh
-    without the UV map, ...); the message says which and why."""
+from ..errors import FootprintError, OptionTypeError, OptionValueError
 
 
 @dataclass
@@ -234,8 +230,16 @@ def uses_image(obj, image) -> bool:
     return False
 
 
-def _target_names(scene, objects, image) -> list[str] | None:
-    """Names of the requested target objects, or None for "every mesh"."""
+def target_object_names(scene, objects=None, image=None) -> list[str] | None:
+    """Names of the objects :func:`footprints` rasterises: those of
+    ``objects`` (objects or names) if given, else the meshes of ``scene``
+    shown in renders whose material uses ``image`` (an Image or its name);
+    None for "every visible mesh" (neither given).
+
+    Raises:
+        FootprintError: an unknown object or image, an empty ``objects``, or
+            no mesh using ``image``.
+    """
     if objects is not None:
         names = []
         for o in objects:
@@ -315,7 +319,11 @@ def footprints(scene, *, camera=None, objects=None, uv_map=None, image=None, thr
         FootprintError: no camera, a panoramic camera, a target without the
             UV map, unknown objects, or no object using ``image``.
     """
-    names = _target_names(scene, objects, image)
+    if isinstance(threads, bool) or not isinstance(threads, int):
+        raise OptionTypeError(f"threads must be an int >= 0 (0 = all cores), got {type(threads).__name__}")
+    if threads < 0:
+        raise OptionValueError(f"threads must be an int >= 0 (0 = all cores), got {threads!r}")
+    names = target_object_names(scene, objects, image)
     index_of = {n: k for k, n in enumerate(names)} if names is not None else {}
     order = list(names) if names is not None else []
     dg = _depsgraph(scene)
@@ -359,8 +367,6 @@ def footprints(scene, *, camera=None, objects=None, uv_map=None, image=None, thr
         P, U, O = np.concatenate(positions), np.concatenate(uvs), np.concatenate(owners)
     else:
         P, U, O = np.zeros((0, 3, 3)), np.zeros((0, 3, 2)), np.zeros(0, np.int32)
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 0:
-        raise ValueError(f"threads must be an int >= 0 (0 = all cores), got {threads!r}")
     quads, mask, obj, tri, clipped, uv = _native.rasterize(
         rays.width, rays.height, rays.rays, rays.projection, rays.clip_start, rays.clip_end,
         np.ascontiguousarray(P), np.ascontiguousarray(U), np.ascontiguousarray(O), threads,

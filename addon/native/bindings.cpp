@@ -234,6 +234,7 @@ PYBIND11_MODULE(_native, m) {
     bind_enum<Snapping>(m, "Snapping", kSnappingNames);
     bind_enum<Collapsed>(m, "Collapsed", kCollapsedNames);
     bind_enum<ExactWindow>(m, "ExactWindow", kExactWindowNames);
+    bind_enum<Weights>(m, "Weights", kWeightsNames);
     py::enum_<FilterPath>(m, "FilterPath")
         .value("NEAREST", FilterPath::Nearest)
         .value("BILINEAR", FilterPath::Bilinear)

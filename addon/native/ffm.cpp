@@ -524,7 +524,7 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
             const auto* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), weights);
             return filter_window(mip_, p, w1, w2, opt_.M, r.color);
         };
-        if (opt_.byte_weights ? filter_with(t.byte_weights) : filter_with(t.weights)) return r;
+        if (opt_.weights == Weights::Byte ? filter_with(t.byte_weights) : filter_with(t.weights)) return r;
     }
     // Snapping took all the area (or, with byte weights, rounded it away).
     if (opt_.collapsed == Collapsed::Box) {

@@ -61,6 +61,13 @@ enum class ExactWindow : uint8_t {
 };
 inline constexpr const char* kExactWindowNames[] = {"eq11", "fit"};
 
+// The precision of FFM's table weights.
+enum class Weights : uint8_t {
+    Byte,   // the paper's bytes, 0..255 for a whole texel
+    Float,  // float coverage, fractions of a texel
+};
+inline constexpr const char* kWeightsNames[] = {"byte", "float"};
+
 // Which path filtered a pixel (FilterResult.path; Python ffmip.FilterPath).
 enum class FilterPath : uint8_t {
     Nearest = 1,
@@ -107,8 +114,8 @@ inline constexpr double kUnbounded = std::numeric_limits<double>::quiet_NaN();
     X(Snapping, snapping, Snapping::Midpoint, kUnbounded, kUnbounded, kAnyInt,                  \
       "FFM's corner snapping: midpoint (MS, the mid-point of the texel a corner lies in) "      \
       "or integer (I, the nearest texel-grid corner; more accurate, larger tables).")           \
-    X(bool, byte_weights, true, kUnbounded, kUnbounded, kAnyInt,                                \
-      "FFM's table weights as the paper's bytes (0..255) if true, as float coverage if false.") \
+    X(Weights, weights, Weights::Byte, kUnbounded, kUnbounded, kAnyInt,                         \
+      "FFM's table weights: byte (the paper's 0..255 per texel) or float (float coverage).")    \
     X(double, isotropy_limit, 2.0, 1.0, kUnbounded, kAnyInt,                                    \
       "ffm_adaptive: a footprint whose trilinear square q^2 (q the longer derivative, in "      \
       "level-0 texels) is at most this many times its area is near-isotropic and goes to "      \

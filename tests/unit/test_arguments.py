@@ -1,4 +1,5 @@
-"""Wrong arguments raise TypeError / ValueError whose message names the argument."""
+"""Wrong arguments raise TypeError / ValueError (both ffmip.Error too) whose
+message names the argument."""
 
 from __future__ import annotations
 
@@ -89,6 +90,18 @@ def test_per_axis_wrap_is_kept():
     assert (m.wrap_u, m.wrap_v) == ("clamp", "black")
 
 
+@pytest.mark.parametrize("name,value", [("shape", (8, 8, 3)), ("wrap_u", "clamp"), ("wrap_v", "black")])
+def test_shape_and_wraps_are_read_only(name, value):
+    """They describe the texture built in the native core; setting them would
+    change nothing there, so it is refused."""
+    m = ffmip.MipMap(np.zeros((4, 5), np.float32))
+    before = getattr(m, name)
+    assert before == {"shape": (4, 5, 1), "wrap_u": "repeat", "wrap_v": "repeat"}[name]
+    with pytest.raises(AttributeError):
+        setattr(m, name, value)
+    assert getattr(m, name) == before
+
+
 @pytest.mark.parametrize("quads,exc", [
     (np.zeros((2, 4, 2), np.int64), TypeError),
     (np.zeros((2, 4, 2), np.float16), TypeError),
@@ -143,8 +156,9 @@ def test_bad_quads(mip, quads, exc):
     (dict(two_windows="yes"), TypeError, "two_windows"),
 ])
 def test_bad_filter_options(mip, kw, exc, name):
-    with pytest.raises(exc, match=rf"\b{name}\b"):
+    with pytest.raises(exc, match=rf"\b{name}\b") as info:
         ffmip.filter(mip, GOOD_Q, **kw)
+    assert isinstance(info.value, ffmip.Error)
 
 
 def test_bad_options_are_rejected_for_every_mode(mip):

@@ -13,6 +13,7 @@ ENUMS = {
     "snapping": _native.Snapping,
     "collapsed": _native.Collapsed,
     "exact_window": _native.ExactWindow,
+    "weights": _native.Weights,
 }
 KINDS = {"enum", "int", "float", "bool"}
 
@@ -75,7 +76,7 @@ def test_ranges_and_choices():
         "threads": (0, None),
     }
     assert by_name["M"]["choices"] == (8, 16, 32, 64)
-    assert [name for name, f in by_name.items() if f["kind"] == "bool"] == ["byte_weights", "two_windows"]
+    assert [name for name, f in by_name.items() if f["kind"] == "bool"] == ["two_windows"]
     for f in by_name.values():
         if f["kind"] != "enum" and f["name"] != "M":
             assert f["choices"] is None, f
