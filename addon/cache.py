@@ -26,14 +26,15 @@ from .errors import CacheDirectoryError, OptionTypeError
 _chosen = False
 
 
-def default_cache_directory() -> Path:
-    """The user's cache folder for ffmip: ``$FFMIP_CACHE_DIR`` if set, else
+def default_cache_directory() -> Path | None:
+    """The user's cache folder for ffmip: ``$FFMIP_CACHE_DIR`` if set (None,
+    memory only, if it is set empty), else
     ``platformdirs.user_cache_dir("ffmip")`` (``~/.cache/ffmip`` or
     ``$XDG_CACHE_HOME/ffmip`` on Linux, ``~/Library/Caches/ffmip`` on macOS,
     ``%LOCALAPPDATA%\\ffmip\\Cache`` on Windows). Creates nothing."""
     override = os.environ.get("FFMIP_CACHE_DIR")
     if override is not None:
-        return Path(override)
+        return Path(override) if override else None
     import platformdirs  # only here: choosing the folder is the first table's business
 
     return Path(platformdirs.user_cache_dir("ffmip", appauthor=False))

@@ -51,7 +51,6 @@ def test_import_touches_no_file_and_not_the_umask(tmp_path):
 
 
 def test_the_first_table_uses_the_platform_cache_folder(tmp_path):
-    pytest.importorskip("platformdirs")
     _run(IMPORT + FILTER, tmp_path)
     made = _files(tmp_path / "xdg-cache")
     assert made[0] == "ffmip" and len(made) == 2 and made[1].startswith("ffmip/") and made[1].endswith(".table")
@@ -71,6 +70,10 @@ def test_a_folder_set_before_the_first_table_is_the_one_used(tmp_path):
 def test_ffmip_cache_dir_overrides_the_platform_folder(tmp_path):
     _run(IMPORT + FILTER, tmp_path, FFMIP_CACHE_DIR=str(tmp_path / "env"))
     assert not (tmp_path / "xdg-cache").exists() and len(list((tmp_path / "env").iterdir())) == 1
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    _run(IMPORT + FILTER, empty, FFMIP_CACHE_DIR="")  # set but empty: memory only, not the working folder
+    assert _files(empty) == ["home"]
 
 
 def test_set_cache_directory_arguments(tmp_path):
