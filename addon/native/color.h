@@ -9,7 +9,7 @@ namespace ffmip {
 // arithmetic is one SSE/NEON instruction, and a Color4 returned from a call
 // comes back in one register. As a plain array the SysV ABI returns it in two,
 // which the caller stored and read back as one 16-byte load: a failed store
-// forwarding, a dozen cycles, on every bilinear lookup that was not inlined.
+// forwarding on every bilinear lookup that was not inlined.
 typedef float Lanes4 __attribute__((vector_size(16)));
 #else
 // Other compilers: the same lane-wise operations on an array.

@@ -80,9 +80,8 @@ class CoverageGrid {
     CoverageGrid(int x0, int y0, int w, int h) : x0_(x0), y0_(y0), w_(w), h_(h) {
         // Windows up to kInline accumulators live in the object: that is every
         // table and every ffm_exact window below the top level ((a + 1) (b + 1)
-        // cells, 102 accumulators at most). A thread-local vector, reused
-        // between pixels, cost ffm_exact about 70 instructions a pixel in its
-        // look-up and fill.
+        // cells, 102 accumulators at most), so no pixel pays for a heap or
+        // thread-local buffer's look-up and fill.
         const size_t n = static_cast<size_t>(w + 1) * h;
         if (n > kInline) {
             heap_.resize(n);

@@ -41,8 +41,8 @@ struct Footprint {
 // Whether |c[k]| <= limit for all 8 coordinates; false where one is NaN or Inf.
 inline bool all_within(const double* c, double limit) {
 #if defined(__GNUC__) || defined(__clang__)
-    // Two coordinates to a vector compare, one branch for all eight: a scalar
-    // test per coordinate compiled to 41 instructions, this to 23.
+    // Two coordinates to a vector compare, one branch for all eight, where a
+    // scalar test per coordinate compiled to a branch each.
     typedef double Double2 __attribute__((vector_size(16)));
     typedef long long Mask2 __attribute__((vector_size(16)));
     Double2 v[4];

@@ -2,10 +2,9 @@
 //
 // Level 0 of a 4K RGBA float texture spans 256 MiB. Footprints scattered over
 // it miss the TLB at nearly every read with 4 KiB pages, and on a VM a miss
-// walks the guest's and the host's page tables. On 2 MiB pages, trilinear and
-// FFM took about a tenth less time on a 4096^2 texture's isotropic set (two
-// runs of benchmarks/huge_pages.py: 0.89-0.92 of the time); the 16:1 set and
-// the grazing plane, whose reads lie closer together, gained nothing.
+// walks the guest's and the host's page tables. 2 MiB pages serve scattered
+// reads from far fewer TLB entries (benchmarks/huge_pages.py measures the
+// gain; footprints whose reads lie close together gain little).
 #pragma once
 
 #include <cstddef>

@@ -40,7 +40,7 @@ inline double log2_fast(double x) {
     // t = m - 1 is exact. P in pairs of terms (Estrin's scheme): no division
     // and a chain four multiply-adds deep, because the level this feeds is
     // what every texel address of trilinear waits on (the series of atanh in
-    // s = (m - 1) / (m + 1) that this replaced was measurably slower).
+    // s = (m - 1) / (m + 1) needs a division first).
     const double t = m - 1.0, t2 = t * t, t4 = t2 * t2, t8 = t4 * t4;
     constexpr double c[12] = {1.4426950409375956, -0.7213475252297142, 0.48089832160240414, -0.3606727982121336,
                               0.2885405721722444, -0.24050423412481892, 0.2060983565732557, -0.1790474297777736,

@@ -80,9 +80,8 @@ class WorkerPool {
         if (running_ > 0) {
             // The others are on their last chunks. Waiting for them on the
             // condition variable let this thread's core go idle, and waking
-            // it again took longer than those chunks did on the development
-            // VM. A chunk slower than the spin's bound gets the condition
-            // variable.
+            // it again could take longer than those chunks. A chunk slower
+            // than the spin's bound gets the condition variable.
             lock.unlock();
             const auto give_up = std::chrono::steady_clock::now() + std::chrono::microseconds(200);
             while (running_.load(std::memory_order_acquire) > 0 && std::chrono::steady_clock::now() < give_up) {

@@ -18,7 +18,7 @@ int worker_count(int threads);
 // Runs task(0) on the calling thread, and task(1) .. task(count - 1) on the
 // threads of a process-wide pool that wake before task(0) returns; a task no
 // thread takes by then is not run, so the caller never waits for a thread that
-// has yet to wake (on the development VM that took up to about 0.1 ms).
+// has yet to wake (a kernel wake-up: docs/performance.md gives its cost).
 // Returns when every task taken has returned. task must not throw. Where
 // another caller's batch holds the pool, or no thread can be started, fewer
 // tasks run: parallel_for's workers share all the chunks, so task(0) alone
@@ -27,10 +27,9 @@ void run_on_workers(int count, const std::function<void(int)>& task);
 
 // How long, in microseconds, a pool thread that has finished its part of a
 // batch keeps polling for the next one before it sleeps (default 5000; 0:
-// sleep at once). A sleeping thread is woken through the kernel, which cost a
-// call up to 0.3 ms on the development VM, so calls that follow each other
-// within this time start on threads already awake. OpenMP runtimes do the same
-// (libgomp polls about 300,000 times, Intel's runtime for 200 ms). Polling
+// sleep at once). A sleeping thread is woken through the kernel, which delays
+// the call, so calls that follow each other within this time start on threads
+// already awake. OpenMP runtimes poll the same way before they sleep. Polling
 // keeps a core busy: set 0 where other work needs it. Takes effect from the
 // next batch a thread finishes.
 void set_worker_spin_us(int64_t microseconds);
@@ -52,8 +51,7 @@ bool workers_polling();
 //    the workers share (the body and what it refers to) lives on the caller's
 //    stack, just above the frames where it writes its per-pixel state: without
 //    the gap a cache line could hold both and pass between the cores at every
-//    pixel, and two threads of FFM took 1.2 to 1.9 times one thread's CPU
-//    time, varying from run to run with the stack's address.
+//    pixel (false sharing), at a cost that varied with the stack's address.
 template <class Body>
 void parallel_for(int64_t n, int64_t chunk, int threads, Body&& body) {
     const int workers = static_cast<int>(std::min<int64_t>(worker_count(threads), (n + chunk - 1) / chunk));

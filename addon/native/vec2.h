@@ -57,8 +57,8 @@ struct Quad {
     // The corners' bounding box.
     Box bounds() const {
 #if defined(__SSE2__)
-        // Each corner's (u, v) as one vector: three minima and three maxima
-        // instead of a dozen scalar ones.
+        // Each corner's (u, v) as one vector: minima and maxima of pairs
+        // instead of one per coordinate.
         const __m128d c0 = _mm_loadu_pd(&p[0].x), c1 = _mm_loadu_pd(&p[1].x);
         const __m128d c2 = _mm_loadu_pd(&p[2].x), c3 = _mm_loadu_pd(&p[3].x);
         const __m128d lo = _mm_min_pd(_mm_min_pd(c0, c1), _mm_min_pd(c2, c3));
@@ -95,8 +95,8 @@ inline Quad canonical(const Quad& q) {
     };
     // Where one corner is smaller than the other three and its neighbours
     // differ, the smallest sequence starts there and goes on to the smaller
-    // neighbour: six comparisons instead of the search below (about 200
-    // instructions), and the same labelling.
+    // neighbour: six comparisons instead of the search below, and the same
+    // labelling.
     int s = 0;
     for (int k = 1; k < 4; ++k)
         if (lex_less(q.p[k], q.p[s])) s = k;
