@@ -7,6 +7,19 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# FFMIP_DEBUG_CHECKS compiles in check.h's FFMIP_DCHECKs (invariants the core
+# relies on); FFMIP_SANITIZE builds for AddressSanitizer and
+# UndefinedBehaviorSanitizer with those checks, for `./run sanitize`.
+option(FFMIP_DEBUG_CHECKS "Compile in the core's FFMIP_DCHECK invariant checks" OFF)
+option(FFMIP_SANITIZE "Build with AddressSanitizer, UBSan and the debug checks" OFF)
+if(FFMIP_SANITIZE)
+  set(FFMIP_DEBUG_CHECKS ON)
+  # No link-time optimisation (it would optimise the instrumented code again
+  # at the link's -O3); build it as RelWithDebInfo, which pybind11 leaves
+  # unstripped, so that the sanitizers' reports name files and lines.
+  set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
+endif()
+
 find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
@@ -18,7 +31,8 @@ pybind11_add_module(_native
   addon/native/filter.cpp
   addon/native/parallel.cpp
   addon/native/footprint_assembly.cpp
-  addon/native/ffm.cpp
+  addon/native/ffm_plan.cpp addon/native/ffm_window.cpp addon/native/ffm_collapsed.cpp
+  addon/native/ffm_adaptive.cpp addon/native/ffm_exact.cpp
   addon/native/ewa.cpp
   addon/native/reference.cpp
   addon/native/raster.cpp addon/native/raster_bindings.cpp)
@@ -27,6 +41,20 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   # No fused multiply-add contraction: table weights and their checksums must
   # come out the same on every compiler and CPU.
   target_compile_options(_native PRIVATE -O3 -ffp-contract=off -Wall -Wextra)
+endif()
+if(FFMIP_DEBUG_CHECKS)
+  target_compile_definitions(_native PRIVATE FFMIP_DEBUG_CHECKS)
+endif()
+if(FFMIP_SANITIZE)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    message(FATAL_ERROR "FFMIP_SANITIZE needs GCC or Clang")
+  endif()
+  # After the -O3 above: the last -O wins. No recovery, so that the first
+  # undefined behaviour fails the run.
+  set(FFMIP_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined
+      -fno-omit-frame-pointer -O1 -g)
+  target_compile_options(_native PRIVATE ${FFMIP_SANITIZE_FLAGS})
+  target_link_options(_native PRIVATE -fsanitize=address,undefined)
 endif()
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   # x86-64-v2 (SSE4.2, the floor/round instructions): what Blender 4.2+ needs anyway.

@@ -112,7 +112,7 @@ py::dict field_info(const char* name, const T& default_value, double minimum, do
         const py::object member = py::cast(default_value);
         d["default"] = member.attr("name");
         py::list names;
-        for (const auto& item : member.get_type().attr("__members__").cast<py::dict>()) names.append(item.first);
+        for (const auto& item : py::type::of(member).attr("__members__").cast<py::dict>()) names.append(item.first);
         choice_list = py::tuple(names);
     } else {
         d["default"] = default_value;

@@ -7,27 +7,24 @@
 #include <cstring>
 
 #include "parallel.h"
+#include "ffm.h"
 #include "sampling.h"
 
 namespace ffmip {
 
 namespace {
 
-// Pixels a worker takes at a time: small enough that the workers finish within
-// a few microseconds of each other, large enough that taking one costs nothing.
+// Pixels a worker takes at a time: small enough that the workers finish close
+// together, large enough that taking one costs next to nothing.
 constexpr int64_t kChunk = 256;
 
 // Pixels each worker must have before a batch takes it: waking a sleeping
-// pool thread cost the caller up to 0.1 ms on the development VM, so a worker
-// should get several times that of work (two threads were slower than one
-// below these; `benchmarks/threads.py` times calls of growing size). A quarter
+// pool thread delays the caller, so a worker should get several times that
+// delay of work, or two threads are slower than one (`benchmarks/threads.py`
+// times calls of growing size; docs/performance.md has the figures). A quarter
 // as many do while a pool thread polls for work (workers_polling()), which
-// starts without a kernel wake: in threads.py's calls after a large one, two
-// threads took 1.55 and 1.74 times less time than one on 2,048 and 4,096
-// trilinear footprints, 1.33 and 1.56 on 512 and 1,024 FFM footprints, which
-// the full count ran on one thread (with sleeping workers a quarter of it made
-// two threads slower than one there). Per-pixel costs differ a hundredfold
-// between the modes (benchmarks/filter_modes.py).
+// starts without a kernel wake. The counts differ by mode as the per-pixel
+// costs do (benchmarks/filter_modes.py).
 int64_t pixels_per_worker(Mode mode) {
     switch (mode) {
         case Mode::Nearest:
@@ -73,14 +70,12 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
         const FilterOutput o = out;
         for (int64_t k = begin; k < end; ++k) {
             // The corners stream in at 64 bytes a pixel, and the hardware's own
-            // prefetching did not keep up: on the grazing plane (18.7 MB of
-            // corners) trilinear waited on them for a quarter of its time,
-            // nearest for over half.
+            // prefetching did not keep up: the cheap modes waited on them.
             if (k + kPrefetchAhead < n) prefetch(quads + 8 * (k + kPrefetchAhead));
             Footprint fp;
             // Built in place (no copy of a returned Sample, whose fields a
             // copy would read back in wider loads than the filter stored
-            // them with: a stall of a dozen cycles a pixel). Sample{}: Invalid,
+            // them with: a store-forwarding stall). Sample{}: Invalid,
             // colour 0, level 0, no texels.
             const Sample s = make_footprint(mip, quads + 8 * k, fp) ? sample(fp) : Sample{};
             store(o, C, k, s);
@@ -91,8 +86,7 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, c
 // run_batch for a filter in two steps: prepare(pending), once make_footprint
 // has filled pending.fp, for each pixel one ahead of finish(pending), so that
 // what the next pixel reads is on its way from memory while this one is
-// finished. (Trilinear, at about half of FFM's instructions a pixel, gained
-// nothing more from looking three or seven pixels ahead.)
+// finished. (Looking further ahead gained nothing more.)
 template <class Pending, class Prepare, class Finish>
 void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
                      Prepare&& prepare, Finish&& finish) {

@@ -18,6 +18,7 @@
 #include <mutex>
 #include <vector>
 
+#include "check.h"
 #include "color.h"
 #include "huge_pages.h"
 
@@ -47,7 +48,11 @@ struct Level {
     int width = 0, height = 0;
     std::vector<Color4, HugePageAllocator<Color4>> texels;  // row-major, row 0 at v = 0
 
-    const Color4& at(int i, int j) const { return texels[static_cast<size_t>(j) * width + i]; }
+    const Color4& at(int i, int j) const {
+        FFMIP_DCHECK(i >= 0 && i < width && j >= 0 && j < height);
+        FFMIP_DCHECK(texels.size() == static_cast<size_t>(width) * height);  // the pyramid is built
+        return texels[static_cast<size_t>(j) * width + i];
+    }
     // Whether the w x h texels whose lower-left is (i, j) all lie inside.
     bool holds(int i, int j, int w, int h) const { return i >= 0 && j >= 0 && i + w <= width && j + h <= height; }
 };
@@ -59,6 +64,7 @@ struct RowPrefix {
     std::vector<double> sums;  // [row][0..width][channel]
 
     const double* at(int i, int j) const {
+        FFMIP_DCHECK(i >= 0 && i <= width && j >= 0 && j < height);
         return &sums[(static_cast<size_t>(j) * (width + 1) + i) * channels];
     }
 };
@@ -74,7 +80,10 @@ class MipMap {
     int channels() const { return channels_; }
     // Level l; its texels exist for l > 0 only after build_pyramid() (width and
     // height always do).
-    const Level& level(int l) const { return levels_[l]; }
+    const Level& level(int l) const {
+        FFMIP_DCHECK(l >= 0 && l < levels());
+        return levels_[l];
+    }
 
     // Computes levels 1 and up, once; thread-safe. Call before any filter that
     // reads them starts its threads.
@@ -88,7 +97,7 @@ class MipMap {
 
     // Texel (i, j) of level l with the wrap rules applied.
     Color4 texel(int l, int i, int j) const {
-        const Level& lv = levels_[l];
+        const Level& lv = level(l);
         if (!wrap_index(i, lv.width, wrap_u_) || !wrap_index(j, lv.height, wrap_v_)) return {};
         return lv.at(i, j);
     }

@@ -7,7 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "filters.h"
+#include "sample.h"
 #include "log2.h"
 
 namespace ffmip {
@@ -126,7 +126,7 @@ inline void prefetch_bilinear(const MipMap& mip, int l, Vec2 uv) {
     }
 }
 
-// prepare_trilinear() plans a pixel (its TrilinearPending, filters.h) and asks
+// prepare_trilinear() plans a pixel (its TrilinearPending, sample.h) and asks
 // for its texels at both levels; finish_trilinear() filters it, with the
 // result of sample_trilinear().
 inline void prepare_trilinear(const MipMap& mip, TrilinearPending& p) {

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "check.h"
 #include "options.h"
 #include "vec2.h"
 
@@ -70,7 +71,10 @@ inline constexpr Binomials kBinomials{};
 
 // Index of the sorted triple i < j < k (k < kMaxPositions) in the
 // combinatorial number system: C(k, 3) + C(j, 2) + i, dense over [0, C(n, 3)).
-inline int64_t triple_index(int i, int j, int k) { return kBinomials.c3[k] + kBinomials.c2[j] + i; }
+inline int64_t triple_index(int i, int j, int k) {
+    FFMIP_DCHECK(0 <= i && i < j && j < k && k < kMaxPositions);
+    return kBinomials.c3[k] + kBinomials.c2[j] + i;
+}
 
 struct WeightTable {
     TableSpec spec;
@@ -87,6 +91,9 @@ struct WeightTable {
         if (q > r) std::swap(q, r);
         if (p > q) std::swap(p, q);
         if (p == q || q == r) return zero;
+        FFMIP_DCHECK(p >= 0 && r < spec.positions() && spec.M <= 64);
+        FFMIP_DCHECK(triple_index(p, q, r) < triangles);
+        FFMIP_DCHECK(w.size() == static_cast<size_t>(triangles) * spec.M);
         return &w[static_cast<size_t>(triple_index(p, q, r)) * spec.M];
     }
 };

@@ -1,0 +1,81 @@
+// ffm_exact (beyond the paper; ffm.h): FFM's level and window, with the exact
+// coverage of the unsnapped quad in place of the tables' snapped triangles.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "coverage.h"
+#include "ffm_internal.h"
+
+namespace ffmip {
+
+using namespace ffm;
+
+namespace {
+
+// The mean of the w x h texels of level l whose lower-left is (x0, y0),
+// weighted by weight(x, y) (window coordinates) over the positive weights and
+// anchored at the first of them, so that a constant region comes back
+// exactly. The anchor is found before the sum starts: a mean set up inside the
+// loop kept its sums in scalar registers, stored one by one and read back as a
+// vector at the end (a stall). The texels are read in place inside the level,
+// else with the wrap rules; one loop, compiled for each. False, leaving color
+// as it is, where no weight is positive; counts the positive ones into
+// covered. (ffm_exact's window is the quad's bounding box, mostly uncovered
+// where the quad is thin, so it skips what the quad does not cover; FFM's
+// tables weigh their whole window, see weighted_window.)
+template <class Weight>
+bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&& weight, Color4& color,
+                 int32_t& covered) {
+    int first = 0;
+    while (first < w * h && !(weight(first % w, first / w) > 0)) ++first;
+    if (first == w * h) return false;
+    auto weigh = [&](auto&& texel) {
+        WeightedMean mean(texel(first % w, first / w));
+        for (int y = first / w; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const float c = weight(x, y);
+                if (!(c > 0)) continue;
+                mean.add(texel(x, y), c);
+                ++covered;
+            }
+        return mean.mean();
+    };
+    const Level& lv = mip.level(l);
+    color = lv.holds(x0, y0, w, h) ? weigh(in_place_texels(lv, x0, y0, w, h)) : weigh(wrapped_texels(mip, l, x0, y0));
+    return true;
+}
+
+}  // namespace
+
+Sample FFMFilter::exact(const Footprint& fp) {
+    const Quad q0 = to_level0(mip_, fp.uv);
+    Plan p;
+    if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
+    const int level = p.level;
+    // Canonical labels: the coverage sums then run in one order for every
+    // labelling, so the result is bit-identical whatever the starting corner.
+    const Quad q = at_level(canonical(q0), level);
+    const QuadRegion region = quad_region(q);
+    const Box box = q.bounds();
+    if (region.empty(box.extent())) return edge_mean(mip_, level, q);
+    const int x0 = static_cast<int>(std::floor(box.lo_x)), y0 = static_cast<int>(std::floor(box.lo_y));
+    const int w = std::max(1, static_cast<int>(std::ceil(box.hi_x)) - x0);
+    const int h = std::max(1, static_cast<int>(std::ceil(box.hi_y)) - y0);
+    // Guard: at the top level a footprint many times the texture's size spans
+    // more cells than a window should; trilinear's top level stands in.
+    if (static_cast<int64_t>(w) * h > 4096) return level_fallback(mip_, fp);
+
+    CoverageGrid grid(x0, y0, w, h);
+    for (int l = 0; l < region.loops; ++l) grid.add_polygon(region.v[l], region.count[l]);
+    grid.finish();
+
+    Sample r;
+    r.level = static_cast<float>(level);
+    r.path = FilterPath::FFMExact;
+    auto coverage = [&](int x, int y) { return static_cast<float>(grid.coverage(x, y)); };
+    if (!window_mean(mip_, level, x0, y0, w, h, coverage, r.color, r.texels)) r.color = mip_.texel(level, x0, y0);
+    return r;
+}
+
+}  // namespace ffmip

@@ -1,0 +1,250 @@
+// FFM's window and its tables (ffm.h): the snapped quad split into two
+// triangles, their coverage vectors looked up, and the window filtered with
+// their sum (eq 13); the batch's two steps, prepare() and finish().
+#include <algorithm>
+#include <cstdint>
+#include <optional>
+#include <type_traits>
+
+#include "ffm_internal.h"
+
+namespace ffmip {
+
+using namespace ffm;
+
+namespace {
+
+// ---- The snapped quad as two triangles ------------------------------------------------
+
+// The two triangles of the snapped quad c[0..3] (grid coordinates), as corner
+// indices. A simple non-convex quad splits on its interior diagonal; otherwise
+// the shorter diagonal, and on equal lengths the one holding the smallest
+// position, so the split depends on the corners, not on their labels. Returns
+// whether either triangle has area: if not, snapping collapsed the quad onto
+// a line or a point, and the tables hold nothing for it.
+bool split(const FFMFilter::Plan& p, int tri[2][3]) {
+    const int* pos = p.pos;
+    auto x = [&](int k) { return p.gx[k]; };
+    auto y = [&](int k) { return p.gy[k]; };
+    auto area2 = [&](int i, int j, int k) {
+        return (x(j) - x(i)) * (y(k) - y(i)) - (x(k) - x(i)) * (y(j) - y(i));
+    };
+    auto same_side = [](int s, int t) { return (s > 0 && t > 0) || (s < 0 && t < 0); };
+    // Either diagonal's two halves sum to the quad's signed area, twice over
+    // (shoelace), so three cross products give all four halves, exactly.
+    const int a012 = area2(0, 1, 2), a023 = area2(0, 2, 3), a123 = area2(1, 2, 3), a130 = a012 + a023 - a123;
+    const bool ok02 = same_side(a012, a023);
+    const bool ok13 = same_side(a123, a130);
+    bool use02;
+    if (ok02 != ok13) {
+        use02 = ok02;
+    } else {
+        auto len2 = [&](int i, int k) { return (x(k) - x(i)) * (x(k) - x(i)) + (y(k) - y(i)) * (y(k) - y(i)); };
+        const int l02 = len2(0, 2), l13 = len2(1, 3);
+        use02 = l02 != l13 ? l02 < l13 : std::min(pos[0], pos[2]) <= std::min(pos[1], pos[3]);
+    }
+    const int d = use02 ? 0 : 1;
+    tri[0][0] = d, tri[0][1] = d + 1, tri[0][2] = (d + 2) % 4;
+    tri[1][0] = d, tri[1][1] = (d + 2) % 4, tri[1][2] = (d + 3) % 4;
+    return use02 ? (a012 != 0 || a023 != 0) : (a123 != 0 || a130 != 0);
+}
+
+// ---- Eq 13: the window under the triangles' weights ------------------------------------
+
+// Eq 13's weights W1 + W2 (M each; a triangle with no area has the zero
+// vector) into w, as floats; returns their sum. Byte weights sum as integers,
+// exactly, so the total is the same in any order; float weights sum in window
+// order, as the mean below adds them.
+template <int M, class W>
+float sum_weights(const W* w1, const W* w2, float* w) {
+    if constexpr (std::is_integral_v<W>) {
+        int total = 0;
+        for (int t = 0; t < M; ++t) {
+            const int s = w1[t] + w2[t];
+            w[t] = static_cast<float>(s);
+            total += s;
+        }
+        return static_cast<float>(total);
+    } else {
+        float total = 0.f;
+        for (int t = 0; t < M; ++t) total += (w[t] = w1[t] + w2[t]);
+        return total;
+    }
+}
+
+// The mean of an a x b window under weights w (row-major, summing to
+// total > 0), anchored at texel `first`, the first whose weight is positive,
+// as WeightedMean is: a constant region comes back exactly. Every texel of
+// the window is read and weighed, zero weights included: a table's vector is
+// zero on much of its window, and a branch per texel would cost more than the
+// arithmetic it skips. Adding 0 * d leaves a sum as it was (+0 stays +0), so
+// the result is the one the skipping loop gave.
+// A, B: a and b where they are compile-time constants (the loops then unroll),
+// else 0.
+template <int A, int B, class Texel>
+Color4 weighted_window(int a, int b, const float* w, int first, float total, Texel&& texel) {
+    const int width = A ? A : a, height = B ? B : b;
+    const Color4 anchor = texel(first % width, first / width);
+    Lanes4 sum = {0.f, 0.f, 0.f, 0.f};
+    for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) sum = sum + (texel(x, y).v - anchor.v) * w[y * width + x];
+    return {anchor.v + sum * (1.0f / total)};
+}
+
+// Calls f(std::integral_constant<int, a>{}) where a is a window width of M's
+// shapes (2 .. M / 2); false, calling nothing, for any other a.
+template <int M, class F>
+bool with_width(int a, F&& f) {
+    auto call = [&](auto width) {
+        if constexpr (decltype(width)::value <= M / 2) {
+            f(width);
+            return true;
+        }
+        return false;
+    };
+    switch (a) {
+        case 2: return call(std::integral_constant<int, 2>{});
+        case 4: return call(std::integral_constant<int, 4>{});
+        case 8: return call(std::integral_constant<int, 8>{});
+        case 16: return call(std::integral_constant<int, 16>{});
+        case 32: return call(std::integral_constant<int, 32>{});
+    }
+    return false;
+}
+
+// The window filtered with eq 13's weights; false where no weight is positive.
+// Inside the level the rows are read in place, with M and the window's shape
+// fixed at compile time; else (or for a shape M does not have) with the wrap
+// rules.
+template <int M, class W>
+bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, Color4& color) {
+    static_assert(M <= 64, "a table's zero vector and the weights below hold 64 texels at most");
+    FFMIP_DCHECK(p.a * p.b == M);
+    float w[M];
+    const float total = sum_weights<M>(w1, w2, w);
+    if (!(total > 0)) return false;
+    int first = 0;
+    while (!(w[first] > 0)) ++first;
+    const Level& lv = mip.level(p.level);
+    if (lv.holds(p.x0, p.y0, p.a, p.b)) {
+        const auto texel = in_place_texels(lv, p.x0, p.y0, p.a, p.b);
+        const bool unrolled = with_width<M>(p.a, [&](auto width) {
+            constexpr int A = decltype(width)::value;
+            color = weighted_window<A, M / A>(A, M / A, w, first, total, texel);
+        });
+        if (unrolled) return true;
+    }
+    color = weighted_window<0, 0>(p.a, p.b, w, first, total, wrapped_texels(mip, p.level, p.x0, p.y0));
+    return true;
+}
+
+// filter_window for the M of the batch (8, 16, 32 or 64).
+template <class W>
+bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, const W* w2, int M, Color4& color) {
+    switch (M) {
+        case 8: return filter_window<8>(mip, p, w1, w2, color);
+        case 16: return filter_window<16>(mip, p, w1, w2, color);
+        case 32: return filter_window<32>(mip, p, w1, w2, color);
+        default: return filter_window<64>(mip, p, w1, w2, color);
+    }
+}
+
+}  // namespace
+
+// ---- Tables, one pixel, and the batch's two steps --------------------------------------
+
+const WeightTable& FFMFilter::table(int shape) {
+    FFMIP_DCHECK(shape >= 0 && shape < static_cast<int>(shapes_.size()));
+    const WeightTable* t = tables_[shape].load(std::memory_order_acquire);
+    if (!t) {
+        TableSpec spec;
+        spec.M = opt_.M;
+        spec.snapping = opt_.snapping;
+        spec.a = shapes_[shape].a;
+        spec.b = shapes_[shape].b;
+        t = &TableCache::instance().get(spec);
+        tables_[shape].store(t, std::memory_order_release);
+    }
+    return *t;
+}
+
+Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
+    // Built where a footprint is tested for thinness, else only if it collapses.
+    std::optional<Midline> midline;
+    if (opt_.midline_width > 0) {
+        midline.emplace(at_level(q0, p.level));
+        if (midline->thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, *midline, FilterPath::FFMMidline);
+    }
+    Sample r;
+    r.level = static_cast<float>(p.level);
+    // Corners snapped onto one grid row or column have no area, and take the
+    // collapsed path at once, without split()'s areas: a needle narrower than
+    // a texel of its level, as most collapsed footprints are, snaps so.
+    const bool one_line = p.extent[0] == 0 || p.extent[1] == 0;
+    // Every corner in one texel (midpoint snapping): the quad collapses onto
+    // that texel's centre, and its midline or box mean is that texel, so it is
+    // read at once (common among magnified footprints).
+    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
+        r.color = mip_.texel(p.level, p.x0, p.y0);
+        r.texels = 1;
+        r.path = FilterPath::FFMCollapsed;
+        return r;
+    }
+    int tri[2][3];
+    const bool has_area = !one_line && split(p, tri);
+    r.texels = opt_.M;
+    r.path = FilterPath::FFM;
+    if (has_area) {
+        const WeightTable& t = table(p.shape);
+        auto corners = [&](int k, int c) { return p.pos[tri[k][c]]; };
+        // The same filter over byte or float weights.
+        auto filter_with = [&](const auto& weights) {
+            const auto* w1 = t.lookup(corners(0, 0), corners(0, 1), corners(0, 2), weights);
+            const auto* w2 = t.lookup(corners(1, 0), corners(1, 1), corners(1, 2), weights);
+            return filter_window(mip_, p, w1, w2, opt_.M, r.color);
+        };
+        if (opt_.byte_weights ? filter_with(t.byte_weights) : filter_with(t.weights)) return r;
+    }
+    // Snapping took all the area (or, with byte weights, rounded it away).
+    if (opt_.collapsed == Collapsed::Box) return collapsed_box(mip_, p, opt_.snapping);
+    if (!midline) midline.emplace(at_level(q0, p.level));
+    return midline_mean(mip_, p.level, *midline, FilterPath::FFMCollapsed);
+}
+
+void FFMFilter::prefetch_window(const Plan& p) const {
+    const Level& lv = mip_.level(p.level);
+    if (lv.holds(p.x0, p.y0, p.a, p.b))
+        for (int y = 0; y < p.b; ++y) {
+            const Color4* row = &lv.at(p.x0, p.y0 + y);
+            prefetch(row);
+            prefetch(row + p.a - 1);
+        }
+}
+
+void FFMFilter::prepare(Pending& next) const {
+    next.q0 = to_level0(mip_, next.fp.uv);
+    next.planned = plan(next.q0, true, next.plan);
+    if (next.planned) prefetch_window(next.plan);
+}
+
+Sample FFMFilter::finish(const Pending& pending) {
+    return pending.planned ? execute(pending.plan, pending.q0) : level_fallback(mip_, pending.fp);
+}
+
+// ---- The paper's border premise -------------------------------------------------------
+
+uint8_t FFMFilter::paper_premise(const Footprint& fp) {
+    Plan p;
+    if (!plan(to_level0(mip_, fp.uv), true, p)) return 2;
+    const WeightTable& t = table(p.shape);
+    int tri[2][3];
+    split(p, tri);
+    for (auto& c : tri) {
+        const int i = p.pos[c[0]], j = p.pos[c[1]], k = p.pos[c[2]];
+        if (i == j || j == k || i == k) continue;  // no area: no lookup
+        if (!paper_holds(t.spec, i, j, k)) return 1;
+    }
+    return 0;
+}
+
+}  // namespace ffmip
