@@ -1,63 +1,34 @@
-// Per-pixel filters, one family a file; filter.cpp dispatches to them.
+// Fast Footprint MIPmapping (Huettner & Strasser 1999) and the variants built
+// on its level and window choice: the per-pixel filter the batch runs for
+// ffm, ffm_adaptive and ffm_exact.
+//
+// Per pixel: pick the table shape a x b (a b = M) and the level at which an
+// a x b window holds the snapped footprint (eqs 8-11 plus the fit step), snap
+// the corners, split the snapped quad into two triangles, look their coverage
+// vectors up and filter the window with their sum (eq 13), divided by the sum
+// of the weights so that byte weights carry no bias.
+//
+// The implementation is in parts, one concept a file:
+//   ffm_plan.cpp       the plan: level, table shape and snapped corners
+//   ffm_window.cpp     the window and its tables: triangle split, eq 13, prefetch
+//   ffm_collapsed.cpp  footprints the tables cannot resolve: midline and box means
+//   ffm_adaptive.cpp   the paper's section 3 policy, two windows included
+//   ffm_exact.cpp      exact coverage of the unsnapped quad at FFM's level
+// with what they share in ffm_internal.h.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
 #include <vector>
 
-#include "color.h"
-#include "filter.h"
 #include "footprint.h"
 #include "mipmap.h"
+#include "options.h"
+#include "sample.h"
 #include "tables.h"
+#include "vec2.h"
 
 namespace ffmip {
-
-// What one filter returns for one pixel.
-struct Sample {
-    Color4 color;
-    float level = 0.f;    // MIP level used, fractional where two are blended
-    int32_t texels = 0;   // texels fetched
-    FilterPath path = FilterPath::Invalid;
-};
-
-// Asks the memory system for the cache line holding address; no effect
-// where the compiler has no way to.
-inline void prefetch(const void* address) {
-#if defined(__GNUC__) || defined(__clang__)
-    __builtin_prefetch(address);
-#else
-    (void)address;
-#endif
-}
-
-// Nearest, bilinear and trilinear, and the sampling primitives the other
-// filters build on, are inline in sampling.h.
-
-// What sampling.h's prepare_trilinear() leaves for finish_trilinear().
-struct TrilinearPending {
-    Footprint fp;  // filled by the batch
-    double lambda;
-    Vec2 uv;
-};
-
-// ---- Exact integrals (reference.cpp) ------------------------------------------------
-
-// Exact box mean of level 0 over the quad; Degenerate path for zero area.
-Sample sample_reference(const MipMap& mip, const Footprint& fp);
-// Length-weighted mean of level l along the quad's four edges (q in texel
-// coordinates of l): a quad with no area has collapsed onto segments, and as a
-// thin quad flattens its box mean tends to the mean along them. Points give
-// the texel they lie in.
-Sample edge_mean(const MipMap& mip, int l, const Quad& q);
-Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n);
-
-// ---- Anisotropic baselines (footprint_assembly.cpp, ewa.cpp) ------------------------
-
-Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max_probes);
-Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy);
-
-// ---- Fast Footprint MIPmapping (ffm.cpp) ---------------------------------------------
 
 // Holds the tables one batch uses, resolved from the process-wide cache the
 // first time a pixel needs each shape; shared by the batch's threads.
@@ -78,9 +49,9 @@ class FFMFilter {
 
     // FFM as the paper describes it, in two steps: prepare() plans a pixel and
     // asks for its window's rows, finish() filters it. A batch prepares each
-    // pixel one ahead of finishing it: a pixel takes about a thousand
-    // instructions, more than the processor looks ahead, so without this the
-    // window's first load waited on memory in every pixel of a random set.
+    // pixel one ahead of finishing it: a pixel's work is longer than the
+    // processor looks ahead, so without this the window's first load waited
+    // on memory in every pixel of a random set.
     struct Pending {
         Footprint fp;  // filled by the batch
         Quad q0;       // fp in level-0 texels
