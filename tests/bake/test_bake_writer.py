@@ -7,6 +7,7 @@ import zlib
 
 import numpy as np
 import pytest
+from conftest import require
 
 import ffmip
 from ffmip import bake, synthetic
@@ -20,7 +21,7 @@ def _image(h=37, w=23, seed=0):
 
 
 def test_exr_round_trips_through_openimageio(tmp_path):
-    oiio = pytest.importorskip("OpenImageIO")
+    oiio = require("OpenImageIO")
     img = _image()
     img[0, 0, :3] = (1.0, 2.0, 3.0)  # bottom-left pixel
     path = tmp_path / "a.exr"
@@ -41,7 +42,7 @@ def test_exr_constant_image_compresses():
 
 
 def test_png_round_trips_through_openimageio(tmp_path):
-    oiio = pytest.importorskip("OpenImageIO")
+    oiio = require("OpenImageIO")
     img = np.clip(_image(), 0, 1)
     path = tmp_path / "a.png"
     bake.atomic_write(path, bake.png_bytes(img))
@@ -86,7 +87,7 @@ def test_atomic_write_leaves_no_partial_file(tmp_path):
 
 
 def test_read_texture_colorspaces(tmp_path):
-    oiio = pytest.importorskip("OpenImageIO")
+    oiio = require("OpenImageIO")
     h, w = 6, 4
     rgb = (np.arange(h * w * 3).reshape(h, w, 3) * 7 % 256).astype(np.uint8)
     png = tmp_path / "t.png"

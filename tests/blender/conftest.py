@@ -1,5 +1,6 @@
-"""Tests of the Blender layer; they need the bpy module (pip install bpy) and
-are skipped without it (each module skips itself)."""
+"""Tests of the Blender layer; they need the bpy module (pip install bpy):
+each module asks for it with conftest.require("bpy"), which skips it without
+bpy, or fails it under FFMIP_REQUIRE_BPY=1 (./run test)."""
 
 import pytest
 

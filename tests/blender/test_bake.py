@@ -10,8 +10,9 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import require, unavailable
 
-bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
+bpy = require("bpy")
 
 import ffmip
 from ffmip import bake as writer
@@ -28,7 +29,7 @@ def _small_checkerboard(scenes):
 
 
 def _read_exr(path):
-    oiio = pytest.importorskip("OpenImageIO")
+    oiio = require("OpenImageIO")
     inp = oiio.ImageInput.open(str(path))
     img = inp.read_image("float")[::-1]
     inp.close()
@@ -167,7 +168,7 @@ def test_image_errors(scenes, tmp_path):
 
 
 def test_bake_from_image_file(scenes, tmp_path):
-    oiio = pytest.importorskip("OpenImageIO")
+    oiio = require("OpenImageIO")
     scene = _small_checkerboard(scenes)
     tex = np.random.default_rng(2).uniform(0, 1, (32, 32, 4)).astype(np.float32)
     tex[..., 3] = 1
@@ -226,7 +227,7 @@ def test_cli_reports_bad_input(scenes, tmp_path, capsys):
 
 def test_register_cli_command(scenes):
     if not hasattr(bpy.utils, "register_cli_command"):
-        pytest.skip("bpy.utils.register_cli_command needs Blender 4.2+")
+        unavailable("bpy.utils.register_cli_command needs Blender 4.2+")
     cli.register()
     try:
         assert cli._handle is not None

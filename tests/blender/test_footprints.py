@@ -7,8 +7,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import require
 
-bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
+bpy = require("bpy")
 
 from ffmip.blender import scene_footprints as fpm
 
@@ -118,7 +119,7 @@ def test_centre_uv_matches_cycles_uv_pass(scenes, tmp_path, name, cam_kwargs, re
     """Cycles' own UV render pass (view_layer.use_pass_uv, written to a
     32-bit float multilayer EXR with a point-like pixel filter) at interior
     pixels agrees with the rasteriser's centre UV."""
-    oiio = pytest.importorskip("OpenImageIO")
+    oiio = require("OpenImageIO")
     scene, plane, cam = tilted_scene(scenes, cam_kwargs, render, aspect)
     plane.scale = (scale[0], scale[1], 1.0)  # edges in view
     bpy.context.view_layer.update()

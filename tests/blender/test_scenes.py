@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require, unavailable
 
-bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
+bpy = require("bpy")
 
 from ffmip import synthetic
 from ffmip.blender import scene_footprints as fpm
@@ -138,7 +139,7 @@ def test_scenes_built_with_45_open_in_42(tmp_path, scenes):
         pytest.skip(f"the 4.2 check runs on files built by bpy 4.5 (this is {bpy.app.version_string})")
     py42 = os.environ.get("FFMIP_BPY42_PYTHON")
     if not py42:
-        pytest.skip("set FFMIP_BPY42_PYTHON to a Python with the bpy 4.2 module (./run test does)")
+        unavailable("set FFMIP_BPY42_PYTHON to a Python with the bpy 4.2 module (./run test does)")
     out = tmp_path / "scenes"
     build = subprocess.run([sys.executable, str(ROOT / "blend_scenes" / "build.py"), "--out", str(out), "--size", "24"],
                            capture_output=True, text=True, timeout=600)

@@ -7,6 +7,7 @@ import itertools
 
 import numpy as np
 import pytest
+from conftest import require
 
 import ffmip
 
@@ -408,7 +409,7 @@ def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
 
 # ---- Property: any finite footprint gives a finite, in-range colour ----------------------
 
-hypothesis = pytest.importorskip("hypothesis")
+hypothesis = require("hypothesis")
 from hypothesis import example, given, settings, strategies as st  # noqa: E402
 
 coord = st.one_of(

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import require
 
 import ffmip
 from ffmip import tables as T
@@ -471,7 +472,7 @@ def test_ewa_matches_numpy(wrap, cap):
 
 # ---- FFM on lattice corners (grid lines, coincident and collinear corners) ------------
 
-hypothesis = pytest.importorskip("hypothesis")
+hypothesis = require("hypothesis")
 from hypothesis import given, settings, strategies as st  # noqa: E402
 
 _LATTICE_MIPS = {}

@@ -105,10 +105,7 @@ def test_complete_table_is_smaller_than_the_papers_for_ms_4x4(rows):
 
 
 def test_configurations_json_matches_the_core():
-    path = REPO / "tables" / "configurations.json"
-    if not path.exists():
-        pytest.skip("tables/configurations.json not committed yet")
-    data = json.loads(path.read_text())
+    data = json.loads((REPO / "tables" / "configurations.json").read_text())
     listed = [(t["M"], t["snapping"], *t["shape"]) for t in data["tables"]]
     assert listed == T.configurations()
     assert sorted(set(data["M"])) == [8, 16, 32, 64]
