@@ -48,6 +48,14 @@ def mixed_quads(n: int, tex_w: int, tex_h: int, seed: int = 0) -> np.ndarray:
     return np.concatenate([a, b, c])
 
 
+def mode_options(mode: str) -> list[dict]:
+    """Option sets that exercise a mode: FFM's M, snapping and midline width for
+    the ffm modes, the defaults ({}) for the others."""
+    if not mode.startswith("ffm"):
+        return [{}]
+    return [dict(M=M, snapping=s) for M in (8, 16, 64) for s in ("midpoint", "integer")] + [dict(M=16, midline_width=1.0)]
+
+
 def levels_of(mip: "ffmip.MipMap") -> list[np.ndarray]:
     return [mip.level(l) for l in range(mip.levels)]
 
