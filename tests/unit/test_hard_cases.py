@@ -88,22 +88,56 @@ def test_hard_case_battery_gives_finite_in_range_results(h, w, ch, wrap):
     assert not failures, f"{len(failures)} bad results in (mode, case) {kinds}; first: {failures[0]}"
 
 
+def _zero_area_oracle(mode, levels, q, wrap):
+    """(colour, level, path name) that reference_impl gives ``mode``'s
+    documented rule for a footprint with no area (q in UV); default options."""
+    h, w = levels[0].shape[:2]
+    q = R.period_shift(q, wrap, wrap)
+    centre = R.footprint_center(q)
+    magnified = R.trilinear_lambda(levels, q) == 0
+    if mode == "nearest":
+        return R.nearest(levels[0], q, wrap, wrap), 0, "NEAREST"
+    if mode == "bilinear" or (mode == "ffm_adaptive" and magnified):
+        return R.bilinear(levels[0], centre, wrap, wrap), 0, "BILINEAR"
+    if mode == "trilinear":
+        return (*R.trilinear(levels, q, wrap, wrap), "TRILINEAR")
+    if mode == "supersample":
+        return R.supersample(levels[0], q, 8, wrap, wrap), 0, "SUPERSAMPLE"
+    if mode in ("reference", "ffm_exact"):  # the limit of the box mean: the mean along the edges
+        return R.edge_mean(levels[0], q * [w, h], wrap, wrap), 0, "DEGENERATE"
+    if mode in ("ffm", "ffm_adaptive"):  # no area is never isotropic: ffm_adaptive takes FFM
+        d = R.ffm(levels, q, 16, "midpoint", "byte", wrap, wrap)
+        return d["color"], d["level"], d["path"]
+    if mode == "footprint_assembly":
+        return (*R.footprint_assembly(levels, q, 16, wrap, wrap)[:2], "FOOTPRINT_ASSEMBLY")
+    if mode == "ewa":
+        return (*R.ewa(levels, q, 16.0, wrap, wrap), "BILINEAR" if magnified else "EWA")
+    raise AssertionError(f"no oracle for {mode}")
+
+
 @pytest.mark.parametrize("mode", ALL_MODES)
 def test_zero_area_footprints_are_handled_as_documented(mode):
+    """A point and a segment (no area) through every mode: each gives what its
+    numpy oracle gives, and the exact modes the hand-computed limits of the
+    box mean (the texel under the point, the length-weighted mean along the
+    segment)."""
     tex = random_texture(16, 16, 2, seed=1)
     mip = ffmip.MipMap(tex, "clamp")
-    point = _uv([[5.3, 7.7]] * 4, 16, 16)[None]
-    r = ffmip.filter(mip, point, mode=mode)
-    assert np.isfinite(r.colors).all()
-    if mode == "reference":
-        # the limit of the box mean: the texel under the point
-        assert int(r.path[0]) == int(P.DEGENERATE)
-        np.testing.assert_allclose(r.colors[0], tex[7, 5], atol=1e-6)
-    seg = _uv([[2.5, 3.5], [6.5, 3.5], [6.5, 3.5], [2.5, 3.5]], 16, 16)[None]
-    r = ffmip.filter(mip, seg, mode="reference")
+    levels = levels_of(mip)
+    point = _uv([[5.3, 7.7]] * 4, 16, 16)
+    seg = _uv([[2.5, 3.5], [6.5, 3.5], [6.5, 3.5], [2.5, 3.5]], 16, 16)
     # length-weighted mean along row 3, x in [2.5, 6.5]
-    want = (0.5 * tex[3, 2] + tex[3, 3] + tex[3, 4] + tex[3, 5] + 0.5 * tex[3, 6]) / 4
-    np.testing.assert_allclose(r.colors[0], want, atol=1e-6)
+    seg_mean = (0.5 * tex[3, 2] + tex[3, 3] + tex[3, 4] + tex[3, 5] + 0.5 * tex[3, 6]) / 4
+    for q, limit in ((point, tex[7, 5]), (seg, seg_mean)):
+        r = ffmip.filter(mip, q[None], mode=mode)
+        colour, level, path = _zero_area_oracle(mode, levels, q, "clamp")
+        got = ffmip.Path(int(r.path[0])).name
+        assert got == path, (got, path)
+        assert r.level[0] == pytest.approx(level, abs=1e-5)
+        np.testing.assert_allclose(r.colors[0], colour, atol=1e-5)
+        if mode in ("reference", "ffm_exact"):
+            assert got == "DEGENERATE"
+            np.testing.assert_allclose(r.colors[0], limit, atol=1e-6)
 
 
 @pytest.mark.parametrize("wrap", ["repeat", "clamp", "black"])
