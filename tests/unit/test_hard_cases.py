@@ -427,6 +427,10 @@ def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
     tex = random_texture(128, 128, 1, seed=M)
     mip = ffmip.MipMap(tex)
     q = np.random.default_rng(M).uniform(0, 1, (2000, 1, 2)) + np.random.default_rng(M + 1).normal(0, 0.03, (2000, 4, 2))
+    # and squares 20..40 periods wide, which no window holds even at the top level
+    box = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
+    big = np.random.default_rng(M + 2).uniform(0, 1, (100, 1, 2)) + box * np.random.default_rng(M + 3).uniform(10, 20, (100, 1, 1))
+    q = np.concatenate([q, big])
     r = ffmip.filter(mip, q, mode="ffm", M=M, snapping=snapping)
     table_paths = np.isin(r.path, [int(P.FFM), int(P.FFM_COLLAPSED)])
     assert table_paths.mean() > 0.9
@@ -436,8 +440,14 @@ def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
     # so it has at most a + b - 1 pieces, and a + b <= M/2 + 2
     collapsed = r.texels[r.path == int(P.FFM_COLLAPSED)]
     assert ((collapsed >= 1) & (collapsed <= M // 2 + 1)).all()
-    lf = r.path == int(P.LEVEL_FALLBACK)
-    assert (r.path[~table_paths & ~lf] == 255).sum() == 0
+    # finite corners, no midline_width: every other pixel fell back to
+    # trilinear, and gives trilinear's result
+    others = r.path[~table_paths]
+    assert (others == int(P.LEVEL_FALLBACK)).all(), sorted({P(int(p)).name for p in others.tolist()})
+    fb = r.path == int(P.LEVEL_FALLBACK)
+    assert fb[-len(big):].all()
+    tri = ffmip.filter(mip, q[fb], mode="trilinear")
+    assert np.array_equal(r.colors[fb], tri.colors) and np.array_equal(r.level[fb], tri.level)
 
 
 def test_needle_outgrowing_the_bracketing_shapes_still_uses_a_window():

@@ -222,16 +222,19 @@ def test_ffm_float_weights_match_numpy_reimplementation(M, snapping, wrap):
     levels = levels_of(mip)
     q = mixed_quads(120, w, h, seed=M + len(snapping))
     r = ffmip.filter(mip, q, mode="ffm", M=M, snapping=snapping, weights="float")
-    mism = []
+    mism = []  # (pixel, what, got, numpy's), every difference, reported together
     for k in range(len(q)):
         d = R.ffm(levels, q[k], M, snapping, "float", wrap, wrap)
-        assert ffmip.Path(int(r.path[k])).name == d["path"] or mism.append((k, d["path"], int(r.path[k])))
-        assert r.level[k] == d["level"]
-        if d["texels"] is not None:
-            assert r.texels[k] == d["texels"]
+        path = ffmip.Path(int(r.path[k])).name
+        if path != d["path"]:
+            mism.append((k, "path", path, d["path"]))
+        if r.level[k] != d["level"]:
+            mism.append((k, "level", float(r.level[k]), d["level"]))
+        if d["texels"] is not None and r.texels[k] != d["texels"]:
+            mism.append((k, "texels", int(r.texels[k]), d["texels"]))
         if np.abs(r.colors[k] - d["color"]).max() > 1e-5:
-            mism.append((k, "colour", q[k].tolist(), r.colors[k].tolist(), d["color"].tolist()))
-    assert not mism, f"{len(mism)} of {len(q)} differ, first: {mism[0]}"
+            mism.append((k, "colour", r.colors[k].tolist(), d["color"].tolist(), q[k].tolist()))
+    assert not mism, f"{len(mism)} differences in {len({m[0] for m in mism})} of {len(q)} pixels, first: {mism[:3]}"
 
 
 @pytest.mark.parametrize("M", [8, 16, 64])
