@@ -1,5 +1,7 @@
 """The worker pool behind threads > 1: batches from several Python threads at
-once, and a child process after fork(), get the same bits as one thread."""
+once, and a child process after fork(), get the same bits as one thread; and
+how long the workers poll (marked timing: they measure CPU time and wait on
+the scheduler, so `./run bench` runs them, not the default run)."""
 
 from __future__ import annotations
 
@@ -83,6 +85,7 @@ def test_worker_spin_is_checked_and_returns_the_previous_value():
         ffmip.set_worker_spin(previous)
 
 
+@pytest.mark.timing
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores")
 def test_workers_poll_for_the_next_call_only_as_long_as_asked():
     """After a two-thread call the worker polls on its own core while the caller
@@ -109,6 +112,7 @@ def test_workers_poll_for_the_next_call_only_as_long_as_asked():
     assert sleeping < 0.03, sleeping
 
 
+@pytest.mark.timing
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores")
 def test_a_small_batch_gets_a_second_thread_only_while_one_polls():
     """A polling worker starts without a kernel wake, so a batch needs fewer
