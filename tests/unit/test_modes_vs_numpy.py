@@ -276,6 +276,7 @@ def test_ffm_byte_weights_match_numpy_reimplementation(M, snapping):
             cache[a, b] = T.table_weights(M, snapping, a, b, "byte").astype(np.float64)
         return cache[a, b]
 
+    weighted = 0  # pixels whose colour was compared with the byte-weighted sum
     for k in range(len(q)):
         d = R.ffm(levels, q[k], M, snapping, "float", "repeat", "repeat")
         assert r.level[k] == d["level"]
@@ -298,6 +299,8 @@ def test_ffm_byte_weights_match_numpy_reimplementation(M, snapping):
         gx, gy, x0, y0, _, _ = R.snap(qs * [w, h] * [wl / w, hl / h], snapping, a, b)
         want = sum(ws[t] * R.texel(levels[l], x0 + t % a, y0 + t // a, "repeat", "repeat") for t in range(M)) / ws.sum()
         np.testing.assert_allclose(r.colors[k], want, atol=1e-5)
+        weighted += 1
+    assert weighted > len(q) // 2, weighted
 
 
 @pytest.mark.parametrize("window", ["eq11", "fit"])
@@ -383,6 +386,8 @@ def test_paper_premise_matches_border_count_of_the_split():
                 border = sum(p % a in (0, a - 1) or p // a in (0, b - 1) for p in tri)
                 miss |= border < 2
             assert got[k] == int(miss), (k, d["tris"], (a, b))
+        # the set holds footprints where the premise holds and where it fails
+        assert {0, 1} <= set(got.tolist()), np.unique(got)
 
 
 @pytest.mark.parametrize("wrap", WRAPS)
