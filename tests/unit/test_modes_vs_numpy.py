@@ -411,7 +411,7 @@ def test_footprint_assembly_matches_numpy(wrap, max_probes):
         np.testing.assert_allclose(r.colors[k], col, atol=2e-5)
         assert r.level[k] == pytest.approx(lam, abs=1e-5)
         assert r.texels[k] <= 8 * probes
-    assert int(r.path[0]) == int(ffmip.Path.FOOTPRINT_ASSEMBLY)
+    assert (r.path == int(ffmip.Path.FOOTPRINT_ASSEMBLY)).all()
 
 
 @pytest.mark.parametrize("wrap_u,wrap_v", [("repeat", "clamp"), ("black", "repeat"), ("clamp", "black")])
