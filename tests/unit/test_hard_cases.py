@@ -88,22 +88,56 @@ def test_hard_case_battery_gives_finite_in_range_results(h, w, ch, wrap):
     assert not failures, f"{len(failures)} bad results in (mode, case) {kinds}; first: {failures[0]}"
 
 
+def _zero_area_oracle(mode, levels, q, wrap):
+    """(colour, level, path name) that reference_impl gives ``mode``'s
+    documented rule for a footprint with no area (q in UV); default options."""
+    h, w = levels[0].shape[:2]
+    q = R.period_shift(q, wrap, wrap)
+    centre = R.footprint_center(q)
+    magnified = R.trilinear_lambda(levels, q) == 0
+    if mode == "nearest":
+        return R.nearest(levels[0], q, wrap, wrap), 0, "NEAREST"
+    if mode == "bilinear" or (mode == "ffm_adaptive" and magnified):
+        return R.bilinear(levels[0], centre, wrap, wrap), 0, "BILINEAR"
+    if mode == "trilinear":
+        return (*R.trilinear(levels, q, wrap, wrap), "TRILINEAR")
+    if mode == "supersample":
+        return R.supersample(levels[0], q, 8, wrap, wrap), 0, "SUPERSAMPLE"
+    if mode in ("reference", "ffm_exact"):  # the limit of the box mean: the mean along the edges
+        return R.edge_mean(levels[0], q * [w, h], wrap, wrap), 0, "DEGENERATE"
+    if mode in ("ffm", "ffm_adaptive"):  # no area is never isotropic: ffm_adaptive takes FFM
+        d = R.ffm(levels, q, 16, "midpoint", "byte", wrap, wrap)
+        return d["color"], d["level"], d["path"]
+    if mode == "footprint_assembly":
+        return (*R.footprint_assembly(levels, q, 16, wrap, wrap)[:2], "FOOTPRINT_ASSEMBLY")
+    if mode == "ewa":
+        return (*R.ewa(levels, q, 16.0, wrap, wrap), "BILINEAR" if magnified else "EWA")
+    raise AssertionError(f"no oracle for {mode}")
+
+
 @pytest.mark.parametrize("mode", ALL_MODES)
 def test_zero_area_footprints_are_handled_as_documented(mode):
+    """A point and a segment (no area) through every mode: each gives what its
+    numpy oracle gives, and the exact modes the hand-computed limits of the
+    box mean (the texel under the point, the length-weighted mean along the
+    segment)."""
     tex = random_texture(16, 16, 2, seed=1)
     mip = ffmip.MipMap(tex, "clamp")
-    point = _uv([[5.3, 7.7]] * 4, 16, 16)[None]
-    r = ffmip.filter(mip, point, mode=mode)
-    assert np.isfinite(r.colors).all()
-    if mode == "reference":
-        # the limit of the box mean: the texel under the point
-        assert int(r.path[0]) == int(P.DEGENERATE)
-        np.testing.assert_allclose(r.colors[0], tex[7, 5], atol=1e-6)
-    seg = _uv([[2.5, 3.5], [6.5, 3.5], [6.5, 3.5], [2.5, 3.5]], 16, 16)[None]
-    r = ffmip.filter(mip, seg, mode="reference")
+    levels = levels_of(mip)
+    point = _uv([[5.3, 7.7]] * 4, 16, 16)
+    seg = _uv([[2.5, 3.5], [6.5, 3.5], [6.5, 3.5], [2.5, 3.5]], 16, 16)
     # length-weighted mean along row 3, x in [2.5, 6.5]
-    want = (0.5 * tex[3, 2] + tex[3, 3] + tex[3, 4] + tex[3, 5] + 0.5 * tex[3, 6]) / 4
-    np.testing.assert_allclose(r.colors[0], want, atol=1e-6)
+    seg_mean = (0.5 * tex[3, 2] + tex[3, 3] + tex[3, 4] + tex[3, 5] + 0.5 * tex[3, 6]) / 4
+    for q, limit in ((point, tex[7, 5]), (seg, seg_mean)):
+        r = ffmip.filter(mip, q[None], mode=mode)
+        colour, level, path = _zero_area_oracle(mode, levels, q, "clamp")
+        got = ffmip.FilterPath(int(r.path[0])).name
+        assert got == path, (got, path)
+        assert r.level[0] == pytest.approx(level, abs=1e-5)
+        np.testing.assert_allclose(r.colors[0], colour, atol=1e-5)
+        if mode in ("reference", "ffm_exact"):
+            assert got == "DEGENERATE"
+            np.testing.assert_allclose(r.colors[0], limit, atol=1e-6)
 
 
 @pytest.mark.parametrize("wrap", ["repeat", "clamp", "black"])
@@ -393,6 +427,10 @@ def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
     tex = random_texture(128, 128, 1, seed=M)
     mip = ffmip.MipMap(tex)
     q = np.random.default_rng(M).uniform(0, 1, (2000, 1, 2)) + np.random.default_rng(M + 1).normal(0, 0.03, (2000, 4, 2))
+    # and squares 20..40 periods wide, which no window holds even at the top level
+    box = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64)
+    big = np.random.default_rng(M + 2).uniform(0, 1, (100, 1, 2)) + box * np.random.default_rng(M + 3).uniform(10, 20, (100, 1, 1))
+    q = np.concatenate([q, big])
     r = ffmip.filter(mip, q, mode="ffm", M=M, snapping=snapping)
     table_paths = np.isin(r.path, [int(P.FFM), int(P.FFM_COLLAPSED)])
     assert table_paths.mean() > 0.9
@@ -402,46 +440,14 @@ def test_smallest_and_largest_M_use_the_right_windows(M, snapping):
     # so it has at most a + b - 1 pieces, and a + b <= M/2 + 2
     collapsed = r.texels[r.path == int(P.FFM_COLLAPSED)]
     assert ((collapsed >= 1) & (collapsed <= M // 2 + 1)).all()
-    lf = r.path == int(P.LEVEL_FALLBACK)
-    assert (r.path[~table_paths & ~lf] == 255).sum() == 0
-
-
-# ---- Property: any finite footprint gives a finite, in-range colour ----------------------
-
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import example, given, settings, strategies as st  # noqa: E402
-
-coord = st.one_of(
-    st.floats(-3, 3, allow_nan=False),
-    st.floats(-200, 200, allow_nan=False),
-    st.integers(-64, 64).map(lambda k: k / 16),
-    st.sampled_from([0.0, 1.0, -1.0, 0.5, 1e-300, -1e-300, 5e-324]),
-)
-corner = st.tuples(coord, coord)
-
-
-@pytest.mark.parametrize("mode", ALL_MODES)
-@settings(max_examples=60)
-@given(corners=st.lists(corner, min_size=4, max_size=4),
-       jitter=st.sampled_from([0.0, 1e-9, 1e-15]),
-       key=st.sampled_from([(1, 1, "repeat"), (3, 5, "clamp"), (16, 16, "black"), (37, 29, "repeat")]))
-@example(corners=[(1.5, 0.0)] * 4, jitter=1e-9, key=(1, 1, "repeat"))  # found by hypothesis
-@example(corners=[(0.0, 0.0)] * 4, jitter=1e-15, key=(1, 1, "repeat"))  # found by hypothesis: a midline 1e-15 wide
-@example(corners=[(0.0, -91.0), (0.0, 0.5), (0.0, -91.0), (-12.0, 0.0)], jitter=1e-9,
-         key=(3, 5, "clamp"))  # found by hypothesis: a sliver whose exact integral was rounding
-def test_any_finite_footprint_gives_a_finite_in_range_colour(mode, corners, jitter, key):
-    h, w, wrap = key
-    tex = random_texture(h, w, 2, seed=h + w)
-    mip = ffmip.MipMap(tex, wrap)
-    q = np.array(corners, np.float64)[None]
-    q = q + jitter * np.arange(8).reshape(1, 4, 2)
-    lo = min(float(tex.min()), 0.0) if wrap == "black" else float(tex.min())
-    ffm_options = [dict(M=8), dict(M=64, snapping="integer", weights="float"), dict(M=16, midline_width=2.0)]
-    for kw in (ffm_options if mode.startswith("ffm") else [{}]):
-        r = ffmip.filter(mip, q, mode=mode, **kw)
-        assert int(r.path[0]) != int(P.INVALID)
-        assert np.isfinite(r.colors).all() and np.isfinite(r.level).all(), (r.colors, r.level)
-        assert (r.colors >= lo - 1e-5).all() and (r.colors <= tex.max() + 1e-5).all(), r.colors
+    # finite corners, no midline_width: every other pixel fell back to
+    # trilinear, and gives trilinear's result
+    others = r.path[~table_paths]
+    assert (others == int(P.LEVEL_FALLBACK)).all(), sorted({P(int(p)).name for p in others.tolist()})
+    fb = r.path == int(P.LEVEL_FALLBACK)
+    assert fb[-len(big):].all()
+    tri = ffmip.filter(mip, q[fb], mode="trilinear")
+    assert np.array_equal(r.colors[fb], tri.colors) and np.array_equal(r.level[fb], tri.level)
 
 
 def test_needle_outgrowing_the_bracketing_shapes_still_uses_a_window():

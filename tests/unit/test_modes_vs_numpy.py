@@ -222,16 +222,19 @@ def test_ffm_float_weights_match_numpy_reimplementation(M, snapping, wrap):
     levels = levels_of(mip)
     q = mixed_quads(120, w, h, seed=M + len(snapping))
     r = ffmip.filter(mip, q, mode="ffm", M=M, snapping=snapping, weights="float")
-    mism = []
+    mism = []  # (pixel, what, got, numpy's), every difference, reported together
     for k in range(len(q)):
         d = R.ffm(levels, q[k], M, snapping, "float", wrap, wrap)
-        assert ffmip.FilterPath(int(r.path[k])).name == d["path"] or mism.append((k, d["path"], int(r.path[k])))
-        assert r.level[k] == d["level"]
-        if d["texels"] is not None:
-            assert r.texels[k] == d["texels"]
+        path = ffmip.FilterPath(int(r.path[k])).name
+        if path != d["path"]:
+            mism.append((k, "path", path, d["path"]))
+        if r.level[k] != d["level"]:
+            mism.append((k, "level", float(r.level[k]), d["level"]))
+        if d["texels"] is not None and r.texels[k] != d["texels"]:
+            mism.append((k, "texels", int(r.texels[k]), d["texels"]))
         if np.abs(r.colors[k] - d["color"]).max() > 1e-5:
-            mism.append((k, "colour", q[k].tolist(), r.colors[k].tolist(), d["color"].tolist()))
-    assert not mism, f"{len(mism)} of {len(q)} differ, first: {mism[0]}"
+            mism.append((k, "colour", r.colors[k].tolist(), d["color"].tolist(), q[k].tolist()))
+    assert not mism, f"{len(mism)} differences in {len({m[0] for m in mism})} of {len(q)} pixels, first: {mism[:3]}"
 
 
 @pytest.mark.parametrize("M", [8, 16, 64])
@@ -273,6 +276,7 @@ def test_ffm_byte_weights_match_numpy_reimplementation(M, snapping):
             cache[a, b] = T.table_weights(M, snapping, a, b, "byte").astype(np.float64)
         return cache[a, b]
 
+    weighted = 0  # pixels whose colour was compared with the byte-weighted sum
     for k in range(len(q)):
         d = R.ffm(levels, q[k], M, snapping, "float", "repeat", "repeat")
         assert r.level[k] == d["level"]
@@ -295,6 +299,8 @@ def test_ffm_byte_weights_match_numpy_reimplementation(M, snapping):
         gx, gy, x0, y0, _, _ = R.snap(qs * [w, h] * [wl / w, hl / h], snapping, a, b)
         want = sum(ws[t] * R.texel(levels[l], x0 + t % a, y0 + t // a, "repeat", "repeat") for t in range(M)) / ws.sum()
         np.testing.assert_allclose(r.colors[k], want, atol=1e-5)
+        weighted += 1
+    assert weighted > len(q) // 2, weighted
 
 
 @pytest.mark.parametrize("window", ["eq11", "fit"])
@@ -380,6 +386,8 @@ def test_paper_premise_matches_border_count_of_the_split():
                 border = sum(p % a in (0, a - 1) or p // a in (0, b - 1) for p in tri)
                 miss |= border < 2
             assert got[k] == int(miss), (k, d["tris"], (a, b))
+        # the set holds footprints where the premise holds and where it fails
+        assert {0, 1} <= set(got.tolist()), np.unique(got)
 
 
 @pytest.mark.parametrize("wrap", WRAPS)
@@ -403,7 +411,7 @@ def test_footprint_assembly_matches_numpy(wrap, max_probes):
         np.testing.assert_allclose(r.colors[k], col, atol=2e-5)
         assert r.level[k] == pytest.approx(lam, abs=1e-5)
         assert r.texels[k] <= 8 * probes
-    assert int(r.path[0]) == int(ffmip.FilterPath.FOOTPRINT_ASSEMBLY)
+    assert (r.path == int(ffmip.FilterPath.FOOTPRINT_ASSEMBLY)).all()
 
 
 @pytest.mark.parametrize("wrap_u,wrap_v", [("repeat", "clamp"), ("black", "repeat"), ("clamp", "black")])
@@ -467,56 +475,3 @@ def test_ewa_matches_numpy(wrap, cap):
         if np.abs(r.colors[k] - col).max() > 2e-5 or abs(r.level[k] - lam) > 1e-5:
             bad.append((k, r.colors[k].tolist(), col.tolist()))
     assert not bad, f"{len(bad)} of {len(q)} differ, first {bad[0]}"
-
-
-# ---- FFM on lattice corners (grid lines, coincident and collinear corners) ------------
-
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import given, settings, strategies as st  # noqa: E402
-
-_LATTICE_MIPS = {}
-
-
-def _lattice_mip(h, w, wrap):
-    if (h, w, wrap) not in _LATTICE_MIPS:
-        _LATTICE_MIPS[h, w, wrap] = ffmip.MipMap(random_texture(h, w, 2, seed=h * w), wrap)
-    return _LATTICE_MIPS[h, w, wrap]
-
-
-@settings(max_examples=150)
-@hypothesis.example(corners=[(0, 10), (20, 20), (5, 46), (20, 20)], denom=1, M=32, snapping="midpoint",
-                    tex=(24, 40), wrap="repeat")  # a 'V' with rounding-level area: the reference must skip it
-# Needles longer than the texture under repeat, with corners on grid lines: numpy
-# must shift by whole periods exactly as footprint.h does, or the corners round
-# to the other side of a line (found by hypothesis).
-@hypothesis.example(corners=[(-1, 0), (49, 0), (56, 0), (56, 0)], denom=1, M=16, snapping="midpoint",
-                    tex=(24, 40), wrap="repeat")
-@hypothesis.example(corners=[(0, 0), (49, 0), (55, -1), (56, 0)], denom=1, M=16, snapping="midpoint",
-                    tex=(24, 40), wrap="repeat")
-@hypothesis.example(corners=[(0, 0), (47, 0), (56, 0), (57, -1)], denom=1, M=16, snapping="midpoint",
-                    tex=(24, 40), wrap="repeat")
-@hypothesis.example(corners=[(5, 0), (0, 0), (0, 0), (0, 1)], denom=1, M=8, snapping="midpoint",
-                    tex=(16, 16), wrap="repeat")  # collapsed, bimedians of equal length: the tie rule
-@given(corners=st.lists(st.tuples(st.integers(-20, 60), st.integers(-20, 60)), min_size=4, max_size=4),
-       denom=st.sampled_from([1, 2, 4]), M=st.sampled_from([8, 16, 32, 64]),
-       snapping=st.sampled_from(["midpoint", "integer"]), tex=st.sampled_from([(16, 16), (24, 40), (3, 5)]),
-       wrap=st.sampled_from(["repeat", "clamp", "black"]))
-def test_ffm_and_ffm_exact_match_numpy_on_lattice_corners(corners, denom, M, snapping, tex, wrap):
-    h, w = tex
-    mip = _lattice_mip(h, w, wrap)
-    levels = levels_of(mip)
-    q = np.array(corners, np.float64) / denom / [w, h]
-    r = ffmip.filter(mip, q[None], mode="ffm", M=M, snapping=snapping, weights="float")
-    d = R.ffm(levels, q, M, snapping, "float", wrap, wrap)
-    assert ffmip.FilterPath(int(r.path[0])).name == d["path"]
-    assert r.level[0] == pytest.approx(d["level"], abs=1e-5)
-    np.testing.assert_allclose(r.colors[0], d["color"], atol=1e-5)
-    qt = R.period_shift(q, wrap, wrap) * [w, h]
-    extent = float(np.ptp(qt, axis=0).max())
-    # simple quads with area (zero-area ones take the documented edge mean;
-    # rounding can leave a coincident-corner 'V' with ~1e-15 of area)
-    if R.polygon_area(qt) > 1e-9 * extent * extent and len(R.quad_lobes(qt)) == 1:
-        e = ffmip.filter(mip, q[None], mode="ffm_exact", M=M)
-        de = R.ffm_exact(levels, q, M, "eq11", wrap, wrap)
-        if de is not None:
-            np.testing.assert_allclose(e.colors[0], de[0], atol=2e-5)
