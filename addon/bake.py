@@ -243,15 +243,6 @@ def filter_view(mip: api.MipMap, quads: np.ndarray, mask: np.ndarray, mode: str,
     return rgba, res, seconds
 
 
-def rmse(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
-    """Root mean square difference of the colour channels over the mask."""
-    m = np.asarray(mask, bool)
-    if not m.any():
-        return 0.0
-    d = a[m, :3].astype(np.float64) - b[m, :3]
-    return float(np.sqrt(np.mean(d * d)))
-
-
 class Progress:
     """A one-line text progress bar on stderr (plain lines when not a
     terminal)."""

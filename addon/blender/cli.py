@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .. import api
+from .. import api, metrics
 from .. import bake as writer
 
 DEMO_DEFAULT_OUT = "ffmip-demo"
@@ -118,7 +118,7 @@ def summary_table(res) -> str:
     for mode in res.modes:
         st = res.stats[mode][-1]
         t = st["timing"]["filter_s"] * 1000 if st["timing"] else float("nan")
-        err = writer.rmse(res.last[mode], ref, res.mask) if ref is not None else float("nan")
+        err = metrics.rmse(res.last[mode], ref, res.mask) if ref is not None else float("nan")
         lines.append(f"{mode:<20} {t:>9.1f} {st['texels_per_pixel']:>10.2f} {err:>18.5f}")
     st = res.stats.get("ffm_adaptive")
     if st:

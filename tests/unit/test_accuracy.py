@@ -1,58 +1,45 @@
-"""Accuracy sanity against the exact reference (not the benchmark): the
-grazing plane's minified pixels on a photograph-like texture."""
+"""Accuracy against the exact reference (not the benchmark): every target of
+``targets.toml`` marked ``tested`` holds on the grazing plane's minified
+pixels of a photograph-like texture. The benchmark reports the same targets on
+every set (benchmarks/filter_modes.py, docs/performance.md)."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 import ffmip
-from ffmip import synthetic
+from ffmip import metrics, synthetic
+
+TESTED = [t for t in metrics.targets() if t.tested]
 
 
 @pytest.fixture(scope="module")
-def plane():
+def plane_rmse():
+    """rmse(config): RMSE against reference of one config, computed once."""
     mip = ffmip.MipMap(synthetic.value_noise(512))
     quads, mask = synthetic.plane_view()
     q = quads[mask]
-    minified = ffmip.filter(mip, q, mode="trilinear").level > 0
-    q = q[minified]
+    q = q[metrics.minified(mip, q)]
     assert len(q) > 50_000
-    ref = ffmip.filter(mip, q, mode="reference").colors[:, :3].astype(np.float64)
-    return mip, q, ref
+    ref = ffmip.filter(mip, q, mode="reference").colors
+    cache = {}
+
+    def rmse(config, measure="rmse"):
+        assert measure == "rmse"
+        key = tuple(sorted(config.items()))
+        if key not in cache:
+            options = {k: v for k, v in config.items() if k != "mode"}
+            cache[key] = metrics.rmse(ffmip.filter(mip, q, mode=config["mode"], **options).colors, ref)
+        return cache[key]
+
+    return rmse
 
 
-def _rmse(plane, mode, **kw):
-    mip, q, ref = plane
-    c = ffmip.filter(mip, q, mode=mode, **kw).colors[:, :3]
-    return float(np.sqrt(np.mean((c - ref) ** 2)))
+def test_some_accuracy_targets_are_tested():
+    assert TESTED and all(t.measure == "rmse" for t in TESTED)
 
 
-def test_ffm_m16_beats_trilinear(plane):
-    assert _rmse(plane, "ffm", M=16) < _rmse(plane, "trilinear")
-
-
-def test_ffm_exact_m16_below_half_of_trilinear(plane):
-    assert _rmse(plane, "ffm_exact", M=16) < 0.5 * _rmse(plane, "trilinear")
-
-
-def test_more_texels_help_ffm(plane):
-    e = [_rmse(plane, "ffm", M=M) for M in (16, 32, 64)]
-    assert e[0] > e[1] > e[2], e
-
-
-def test_float_and_byte_weights_are_close(plane):
-    # NOTES.md: byte weights change the error by little
-    b, f = _rmse(plane, "ffm", M=16, weights="byte"), _rmse(plane, "ffm", M=16, weights="float")
-    assert abs(b - f) < 0.05 * f, (b, f)
-
-
-def test_midline_for_thin_footprints_beats_the_tables(plane):
-    # filter_modes.py measures how much, on every set and both textures
-    assert _rmse(plane, "ffm", M=16, midline_width=1.0) < 0.9 * _rmse(plane, "ffm", M=16)
-
-
-def test_integer_snapping_beats_midpoint_snapping(plane):
-    # the paper: mid-point snapping "is not as accurate as using the integer
-    # positions"; with each corner moved to the nearest grid corner it is not
-    assert _rmse(plane, "ffm", M=16, snapping="integer") < 0.97 * _rmse(plane, "ffm", M=16)
+@pytest.mark.parametrize("target", TESTED, ids=[t.id for t in TESTED])
+def test_accuracy_target_holds_on_the_grazing_plane(plane_rmse, target):
+    value = target.value(plane_rmse)
+    assert target.holds(value), f"{target.text}: {value:.4f}, needs {target.bound()}"
