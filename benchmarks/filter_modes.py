@@ -5,8 +5,9 @@ anisotropic 4:1 and 16:1, the 600 x 600 grazing plane) and two 1024 x 1024
 RGBA float textures (the paper's checkerboard, photograph-like value noise),
 prints per mode: ns/pixel on one thread and on all threads (medians of
 --repeats rounds over all modes), texels fetched per pixel, RMSE against ``reference`` on the
-minified pixels (trilinear level > 0), and both as ratios to trilinear. Then
-the paper's claims and the project's targets beside what was measured.
+minified pixels (ffmip.metrics: trilinear level > 0), and both as ratios to
+trilinear. Then every claim and target of ffmip's targets.toml beside what was
+measured.
 
 By default the timed runs go round-robin over the modes, so each call starts
 with the caches holding another mode's data (a cold start); --order per-mode
@@ -15,6 +16,7 @@ own footprints still cached (a renderer's steady state). The random sets'
 ratios differ between the two; the grazing plane's hardly do.
 
     python benchmarks/filter_modes.py [--repeats 3] [--order per-mode] [--json out.json]
+        [--footprints 20000] [--size 1024] [--plane 600]
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 import ffmip  # noqa: E402
-from ffmip import synthetic  # noqa: E402
+from ffmip import metrics, synthetic  # noqa: E402
 
 # (label, mode, keyword arguments)
 CONFIGS = [
@@ -84,13 +86,9 @@ def timings(mip, quads, repeats, order="round-robin"):
     return {key: float(np.median(v)) for key, v in runs.items()}
 
 
-def rmse(a, b):
-    return float(np.sqrt(np.mean((a[:, :3] - b[:, :3]) ** 2)))
-
-
 def measure(mip, quads, repeats, order):
     """Rows for one texture and footprint set."""
-    minified = ffmip.filter(mip, quads, "trilinear").level > 0
+    minified = metrics.minified(mip, quads)
     ref = ffmip.filter(mip, quads[minified], "reference").colors
     # Warm-up: builds every table this batch needs, so no timing includes it.
     for _, mode, kw in CONFIGS:
@@ -105,19 +103,22 @@ def measure(mip, quads, repeats, order):
         rows.append(
             {
                 "config": label,
+                "mode": mode,
+                "options": kw,
                 "ns_1": t1 / len(quads) * 1e9,
                 "ns_all": tn / len(quads) * 1e9,
                 "texels": float(res.texels.mean()),
-                "rmse": rmse(sub.colors, ref),
+                "rmse": metrics.rmse(sub.colors, ref),
                 # share of the minified pixels per path (ffmip.Path names)
                 "paths": {ffmip.Path(int(c)).name: int(n) / len(sub.path) for c, n in zip(codes, counts)},
             }
         )
     base = next(r for r in rows if r["config"] == "trilinear")
     for r in rows:
-        r["time_ratio"] = r["ns_1"] / base["ns_1"]
-        r["rmse_ratio"] = r["rmse"] / base["rmse"] if base["rmse"] > 0 else float("nan")
+        r["time_ratio"] = metrics.ratio(r["ns_1"], base["ns_1"])
+        r["rmse_ratio"] = metrics.ratio(r["rmse"], base["rmse"])
         r["thread_speedup"] = r["ns_1"] / r["ns_all"]
+        r["mpx_per_s"] = 1e3 / r["ns_1"]
     return rows, int(minified.sum())
 
 
@@ -133,20 +134,23 @@ def copy_ns(quads, repeats):
     return float(np.median(times)) / len(quads) * 1e9
 
 
-def print_table(title, rows, pixels, minified, copy):
-    print(f"\n### {title}: {pixels:,} footprints, {minified:,} minified\n")
-    print(f"Copying the quads alone (numpy, 64 bytes a pixel): {copy:.1f} ns/px.\n")
-    print("| mode | ns/px 1 thread | ns/px all | speed-up | texels/px | RMSE (minified) | time / trilinear | RMSE / trilinear |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+def set_table(title, rows, pixels, minified, copy) -> str:
+    """One texture and set: every config's row and its paths, as markdown."""
+    out = [f"\n### {title}: {pixels:,} footprints, {minified:,} minified\n",
+           f"Copying the quads alone (numpy, 64 bytes a pixel): {copy:.1f} ns/px.\n",
+           "| mode | ns/px 1 thread | ns/px all | speed-up | texels/px | RMSE (minified) | time / trilinear "
+           "| RMSE / trilinear |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
-        print(
+        out.append(
             f"| {r['config']} | {r['ns_1']:.1f} | {r['ns_all']:.1f} | {r['thread_speedup']:.2f}x | {r['texels']:.1f} "
             f"| {r['rmse']:.5f} | {r['time_ratio']:.2f} | {r['rmse_ratio']:.3f} |"
         )
-    print("\nPaths on the minified pixels (share of pixels):\n")
+    out.append("\nPaths on the minified pixels (share of pixels):\n")
     for r in rows:
         if len(r["paths"]) > 1 or r["config"].startswith("ffm"):
-            print(f"- {r['config']}: " + ", ".join(f"{k} {v:.1%}" for k, v in sorted(r["paths"].items())))
+            out.append(f"- {r['config']}: " + ", ".join(f"{k} {v:.1%}" for k, v in sorted(r["paths"].items())))
+    return "\n".join(out)
 
 
 def measured(results, tex, fset, cfg, key):
@@ -174,47 +178,56 @@ def summary(results):
             print(f"| {tex} | {fset} | " + " | ".join(cells) + " |")
 
 
+def row_of(results, tex, fset, config):
+    """The row of measure() whose mode and options are ``config`` ({"mode": ..., options...})."""
+    options = {k: v for k, v in config.items() if k != "mode"}
+    for r in results[tex][fset]["rows"]:
+        if r["mode"] == config["mode"] and r["options"] == options:
+            return r
+    raise KeyError(f"no benchmark config runs {config}: add it to CONFIGS")
+
+
+def target_table(results, targets=None) -> str:
+    """Every filter_modes target of targets.toml against the measurements,
+    per texture and set, as a markdown table."""
+    targets = [t for t in (targets or metrics.targets()) if t.benchmark == "filter_modes"
+               and (os.cpu_count() or 1) >= t.min_cpus]
+    lines = ["| claim or target | source | bound | " + " | ".join(
+        f"{tex} {fset}" for tex in results for fset in results[tex]) + " |"]
+    lines.append("|---|---|---|" + "---:|" * sum(len(results[tex]) for tex in results))
+    for t in targets:
+        cells = []
+        for tex in results:
+            for fset in results[tex]:
+                value = t.value(lambda spec, measure: row_of(results, tex, fset, spec)[measure])
+                cells.append(f"{value:.3f} {'yes' if t.holds(value) else '**no**'}")
+        lines.append(f"| {t.text} | {t.source} | {t.bound()} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def claims(results):
-    """Paper claims and project targets against the measurements."""
-    lines = ["\n### Claims and targets (RMSE on minified pixels, ratios to trilinear in the same run)\n"]
-    lines.append("| claim or target | texture | set | measured | holds |")
-    lines.append("|---|---|---|---:|---|")
+    """The paper's claims and the project's targets against the measurements."""
+    print("\n### Claims and targets (ratios to the named baseline in the same run; "
+          "RMSE on the minified pixels)\n")
+    print(target_table(results))
 
-    def row(text, tex, fset, value, ok):
-        lines.append(f"| {text} | {tex} | {fset} | {value:.3f} | {'yes' if ok else 'no'} |")
 
-    for tex in results:
-        for fset in results[tex]:
-            tri = measured(results, tex, fset, "trilinear", "rmse")
-            fa = measured(results, tex, fset, "footprint_assembly", "rmse")
-            r8, r16, r32 = (measured(results, tex, fset, f"ffm M={m}", "rmse") for m in (8, 16, 32))
-            i16, i32 = (measured(results, tex, fset, f"ffm M={m} I", "rmse") for m in (16, 32))
-            ex16 = measured(results, tex, fset, "ffm_exact M=16", "rmse")
-            row("paper: M=8 sharper than trilinear (RMSE ratio < 1)", tex, fset, r8 / tri, r8 < tri)
-            row("paper: M=16 better than trilinear", tex, fset, r16 / tri, r16 < tri)
-            row("paper: M=32 equal to footprint assembly (ratio to FA <= 1.1)", tex, fset, r32 / fa, r32 <= 1.1 * fa)
-            row("paper: integer snapping more accurate than mid-point (M=16, I / MS)", tex, fset, i16 / r16, i16 < r16)
-            row("target: ffm M=16 <= 0.75x trilinear", tex, fset, r16 / tri, r16 <= 0.75 * tri)
-            row("target: ffm M=16 I <= 0.75x trilinear", tex, fset, i16 / tri, i16 <= 0.75 * tri)
-            row("target: ffm M=32 <= 0.55x trilinear", tex, fset, r32 / tri, r32 <= 0.55 * tri)
-            row("target: ffm M=32 I <= 0.55x trilinear", tex, fset, i32 / tri, i32 <= 0.55 * tri)
-            row("target: ffm_exact M=16 <= 0.35x trilinear", tex, fset, ex16 / tri, ex16 <= 0.35 * tri)
-            t_ex = measured(results, tex, fset, "ffm_exact M=16", "time_ratio")
-            row("target: ffm_exact M=16 cost <= 3x trilinear", tex, fset, t_ex, t_ex <= 3)
-            t16 = measured(results, tex, fset, "ffm M=16", "time_ratio")
-            row("target: ffm M=16 cost <= 1.5x trilinear", tex, fset, t16, t16 <= 1.5)
-            ns = measured(results, tex, fset, "trilinear", "ns_1")
-            row("target: trilinear >= 25 Mpixel/s on 1 thread (Mpx/s)", tex, fset, 1e3 / ns, 1e3 / ns >= 25)
-            sp = measured(results, tex, fset, "trilinear", "thread_speedup")
-            if (os.cpu_count() or 1) >= 2:
-                row("target: 2 threads >= 1.8x one (trilinear speed-up)", tex, fset, sp, sp >= 1.8)
-    print("\n".join(lines))
+def footprint_sets(size, n, plane):
+    """The standard sets for a size x size texture, n random footprints each,
+    the grazing plane rendered at plane x plane pixels."""
+    sets = synthetic.standard_sets(size, n=n)
+    if plane != 600:
+        quads, mask = synthetic.plane_view(plane, plane)
+        sets["grazing_plane"] = quads[mask]
+    return sets
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per mode (median reported)")
-    ap.add_argument("--footprints", type=int, default=20000, help="footprints per synthetic set")
+    ap.add_argument("--footprints", type=int, default=20000, help="footprints per random set")
+    ap.add_argument("--size", type=int, default=1024, help="texture side in texels")
+    ap.add_argument("--plane", type=int, default=600, help="grazing plane's side in pixels")
     ap.add_argument("--order", choices=["round-robin", "per-mode"], default="round-robin",
                     help="round-robin: timed runs go over all modes in turn (cold caches); "
                     "per-mode: each mode's runs back to back (warm caches)")
@@ -224,11 +237,12 @@ def main():
     print(f"# ffmip {ffmip.__version__}: filter modes, speed against error")
     print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} hardware threads, Python {platform.python_version()}, numpy {np.__version__}; timed runs {args.order}")
     textures = {
-        "checkerboard": synthetic.checkerboard(1024, 16),
-        "value_noise": synthetic.value_noise(1024),
+        "checkerboard": synthetic.checkerboard(args.size, 16),
+        "value_noise": synthetic.value_noise(args.size),
     }
-    sets = synthetic.standard_sets(1024, n=args.footprints)
+    sets = footprint_sets(args.size, args.footprints, args.plane)
     results = {}
+    tables = []
     for tname, tex in textures.items():
         mip = ffmip.MipMap(tex)
         results[tname] = {}
@@ -236,9 +250,11 @@ def main():
             rows, minified = measure(mip, quads, args.repeats, args.order)
             copy = copy_ns(quads, args.repeats)
             results[tname][sname] = {"rows": rows, "footprints": len(quads), "minified": minified, "copy_ns": copy}
-            print_table(f"{tname} / {sname}", rows, len(quads), minified, copy)
+            tables.append(set_table(f"{tname} / {sname}", rows, len(quads), minified, copy))
+    # The overview first; each set's rows after it.
     summary(results)
     claims(results)
+    print("\n".join(tables))
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=1)

@@ -1,4 +1,4 @@
-"""Speed of the Blender layer (prints medians; not a test).
+"""Speed of the Blender layer (prints medians as markdown; not a test).
 
     python benchmarks/footprints_blender.py [--repeat 5] [--threads 0]
 
@@ -8,7 +8,9 @@
 2. the 600x600 bake of every mode of the paper's checkerboard scene
    (python -m ffmip demo without its start-up): footprints, MipMap, all ten
    modes, EXR + PNG + stats.json writes;
-3. the start-up it excludes: `import bpy` in a fresh interpreter.
+3. the start-up it excludes: `import bpy` in a fresh interpreter;
+
+then the Blender targets of ffmip's targets.toml beside (1) and (2).
 """
 
 from __future__ import annotations
@@ -76,15 +78,15 @@ def main() -> int:
     import bpy
 
     import ffmip
-    from ffmip import _native
+    from ffmip import _native, metrics
     from ffmip.blender import bake, scene_footprints as fpm, scenes
 
-    print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, {os.cpu_count()} CPUs, ffmip {ffmip.__version__}")
+    print(f"# ffmip {ffmip.__version__}: the Blender layer (bpy {bpy.app.version_string}, "
+          f"Python {sys.version.split()[0]}, {os.cpu_count()} CPUs, medians of {args.repeat})")
 
     # 1. Footprints.
     scene = terrain(scenes)
     fp = fpm.footprints(scene, threads=args.threads)
-    print(f"\n1920x1080 view, {fp.triangles} triangles, {fp.mask.mean():.0%} of pixels see the mesh")
     total, best = _median(lambda: fpm.footprints(scene, threads=args.threads), args.repeat)
     # The rasteriser alone, on the same triangles and camera.
     dg = bpy.context.evaluated_depsgraph_get()
@@ -96,7 +98,10 @@ def main() -> int:
     O = np.zeros(len(P), np.int32)
     raster, _ = _median(lambda: _native.rasterize(rays.width, rays.height, rays.rays, rays.projection, rays.clip_start,
                                                   rays.clip_end, P, U, O, args.threads), args.repeat)
-    print(f"  footprints() median {total:.3f} s (best {best:.3f} s); native rasteriser alone {raster:.3f} s")
+    print(f"\n## footprints(): 1920x1080 view, {fp.triangles:,} triangles, {fp.mask.mean():.0%} of pixels see the mesh\n")
+    print("| step | median s | best s |\n|---|---:|---:|")
+    print(f"| footprints() | {total:.3f} | {best:.3f} |")
+    print(f"| of which the native rasteriser | {raster:.3f} | |")
 
     # 2. The demo's bake.
     scene = scenes.checkerboard()
@@ -107,17 +112,25 @@ def main() -> int:
         run()  # tables built and cached once
         res = bake.bake_scene(scene, out=tmp, image="checkerboard", modes="all", threads=args.threads, progress=False)
         t_bake, best = _median(run, max(1, args.repeat // 2))
-    print(f"\n600x600 checkerboard bake, all {len(ffmip.MODES)} modes, {int(res.mask.sum())} pixels: "
-          f"median {t_bake:.2f} s (best {best:.2f} s)")
+    print(f"\n## The demo's bake: 600x600 checkerboard, all {len(ffmip.MODES)} modes, {int(res.mask.sum()):,} pixels\n")
+    print(f"Median {t_bake:.2f} s (best {best:.2f} s) of {max(1, args.repeat // 2)}, files written included. "
+          "One bake's steps:\n")
+    print("| step | ms |\n|---|---:|")
+    print(f"| footprints | {res.stats['ffm'][-1]['timing']['footprints_s'] * 1000:.1f} |")
     for mode in res.modes:
-        st = res.stats[mode][-1]["timing"]
-        print(f"  {mode:<20} {st['filter_s'] * 1000:8.1f} ms")
-    print(f"  footprints           {res.stats['ffm'][-1]['timing']['footprints_s'] * 1000:8.1f} ms")
+        print(f"| filter: {mode} | {res.stats[mode][-1]['timing']['filter_s'] * 1000:.1f} |")
 
     # 3. Start-up, for scale.
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import bpy"], check=True)
-    print(f"\nstart-up excluded above: `import bpy` in a fresh interpreter {time.perf_counter() - t0:.2f} s")
+    print(f"\nStart-up, excluded above: `import bpy` in a fresh interpreter {time.perf_counter() - t0:.2f} s.")
+
+    measured = {"footprints_s": total, "bake_s": t_bake}
+    print("\n## Targets\n\n| target | bound | measured s | holds |\n|---|---|---:|---|")
+    for t in metrics.targets():
+        if t.benchmark == "footprints_blender":
+            value = t.value(lambda config, measure: measured[measure])
+            print(f"| {t.text} | {t.bound()} | {value:.3f} | {'yes' if t.holds(value) else '**no**'} |")
     return 0
 
 

@@ -13,7 +13,8 @@ beyond that is time a thread waits: for the second thread to wake, or for the
 other to finish. A second table times calls of growing size, where that wait
 shows as a fixed cost.
 
-    python benchmarks/threads.py [--footprints 20000] [--repeats 15]
+    python benchmarks/threads.py [--footprints 20000] [--repeats 15] [--size 1024] [--plane 600]
+        [--call-sizes 512,1024,2048,4096,8192,32768]
 
 Needs at least two cores.
 """
@@ -31,6 +32,7 @@ import numpy as np
 
 import ffmip
 from ffmip import synthetic
+from filter_modes import footprint_sets  # this folder is on sys.path when a script here runs
 
 MODES = [("trilinear", {}), ("ffm", {"M": 16}), ("ffm_exact", {"M": 16})]
 DEFAULT_SPIN = ffmip.worker_spin()
@@ -61,15 +63,19 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--footprints", type=int, default=20000, help="footprints per random set")
     ap.add_argument("--repeats", type=int, default=15, help="calls per thread count (median reported)")
+    ap.add_argument("--size", type=int, default=1024, help="texture side in texels")
+    ap.add_argument("--plane", type=int, default=600, help="grazing plane's side in pixels")
+    ap.add_argument("--call-sizes", default="512,1024,2048,4096,8192,32768",
+                    help="footprints per call in the second table, comma-separated")
     args = ap.parse_args()
     if (os.cpu_count() or 1) < 2:
         print("needs at least two cores", file=sys.stderr)
         return 2
 
-    mip = ffmip.MipMap(synthetic.value_noise(1024))
-    sets = synthetic.standard_sets(1024, n=args.footprints)
+    mip = ffmip.MipMap(synthetic.value_noise(args.size))
+    sets = footprint_sets(args.size, args.footprints, args.plane)
     spin_ms = DEFAULT_SPIN * 1e3
-    print(f"# ffmip {ffmip.__version__}: two threads against one (value noise 1024², medians of {args.repeats})\n")
+    print(f"# ffmip {ffmip.__version__}: two threads against one (value noise {args.size}², medians of {args.repeats})\n")
     print(f"Workers poll {spin_ms:g} ms for the next call (the default), or sleep at once (spin 0).\n")
     print("| mode | set | ns/px 1 thread | ns/px 2 threads | speed-up | speed-up, spin 0 | CPU time 2 threads / 1, spin 0 |")
     print("|---|---|---:|---:|---:|---:|---:|")
@@ -91,7 +97,7 @@ def main() -> int:
     print("| mode | n | ms 1 thread | ms 2 threads | speed-up | 2 threads - half of 1 (us) | speed-up, spin 0 | 2 threads - half of 1, spin 0 (us) |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for mode in ("trilinear", "ffm", "reference"):
-        for n in (512, 1024, 2048, 4096, 8192, 32768):
+        for n in (int(v) for v in args.call_sizes.split(",")):
             r = alternate(mip, plane[:n], mode, {}, args.repeats, DEFAULT_SPIN, plane)
             w1, w2 = r[1][0], r[2][0]
             r0 = alternate(mip, plane[:n], mode, {}, args.repeats, 0.0, plane)

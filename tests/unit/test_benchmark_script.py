@@ -4,6 +4,8 @@ measures is not asserted here: timings are never tests)."""
 from __future__ import annotations
 
 import json
+import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -11,21 +13,67 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ffmip import metrics
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_filter_modes_benchmark_runs(tmp_path):
+def test_filter_modes_benchmark_runs_and_reports_every_target(tmp_path):
     out = tmp_path / "bench.json"
     run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "filter_modes.py"), "--repeats", "1",
-                          "--footprints", "200", "--json", str(out)], capture_output=True, text=True, timeout=600)
+                          "--footprints", "200", "--size", "64", "--plane", "48", "--json", str(out)],
+                         capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
-    assert "### Claims and targets" in run.stdout
     results = json.loads(out.read_text())
     assert set(results) == {"checkerboard", "value_noise"}
     rows = results["value_noise"]["grazing_plane"]["rows"]
     assert {r["config"] for r in rows} >= {"trilinear", "ffm M=16", "ffm_exact M=16", "reference"}
     ref = next(r for r in rows if r["config"] == "reference")
     assert ref["rmse"] == 0.0
+    claims = run.stdout.split("### Claims and targets")[1].split("\n### ")[0]
+    for t in metrics.targets():
+        if t.benchmark == "filter_modes" and (os.cpu_count() or 1) >= t.min_cpus:
+            line = next(line for line in claims.splitlines() if line.startswith(f"| {t.text} |"))
+            assert line.count(" yes") + line.count(" **no**") == 8, line
+
+
+def test_every_target_names_a_benchmark_config():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import filter_modes
+    finally:
+        sys.path.pop(0)
+    configs = [{"mode": mode, **kw} for _, mode, kw in filter_modes.CONFIGS]
+    for t in metrics.targets():
+        if t.benchmark == "filter_modes":
+            for spec in (t.config, t.against):
+                assert spec is None or spec in configs, (t.id, spec)
+
+
+def test_performance_doc_quick_run_writes_every_section(tmp_path):
+    """./run perfdoc --quick: the generator runs the benchmarks on tiny inputs
+    and writes the doc's header and one section per benchmark."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import performance_doc
+    finally:
+        sys.path.pop(0)
+    out = tmp_path / "performance.md"
+    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "performance_doc.py"), "--quick", "--out", str(out)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    text = out.read_text()
+    assert text.startswith("# Performance\n")
+    assert "./run perfdoc --quick" in text and "- commit: `" in text and "- machine: " in text
+    sections = re.findall(r"^## (.+)$", text, re.M)
+    assert sections == [s.title for s in performance_doc.SECTIONS]
+    body = dict(zip(sections, re.split(r"^## .+$", text, flags=re.M)[1:]))
+    assert "Not run with `--quick`" in body["Instructions per pixel"]
+    # the scripts' headings sit below the sections'
+    assert re.search(r"^#### Claims and targets", body["Accuracy and speed of every mode"], re.M)
+    assert not re.search(r"^#{1,3} Claims", text, re.M)
+    for title in ("Two threads against one", "MIP levels on huge pages"):
+        assert "| mode |" in body[title] or "Not run:" in body[title], body[title]
 
 
 def test_both_timing_orders_time_every_config_on_one_and_all_threads(monkeypatch):

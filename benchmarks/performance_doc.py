@@ -1,0 +1,226 @@
+"""Writes docs/performance.md from one run of the benchmarks.
+
+Runs, each in a child process of this interpreter: filter_modes.py (speed
+against error for every mode, and every claim and target of ffmip's
+targets.toml), threads.py (two threads against one), huge_pages.py (MIP levels
+on huge pages or not), instruction_counts.py (valgrind; skipped where it is
+missing) and footprints_blender.py (where bpy imports). Their markdown output
+goes into the doc under a header naming the commit, the machine, its load and
+the date, so every figure in the doc comes from the same run and none is
+written by hand.
+
+    python benchmarks/performance_doc.py [--out docs/performance.md] [--quick]
+    ./run perfdoc [--quick]
+
+--quick runs every benchmark on tiny inputs, once (a smoke test of the
+benchmarks and of the doc's structure; its figures mean nothing), and skips
+the instruction counts and the Blender layer, which take minutes at any size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib.util
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+
+# bpy logs colour management lines ("00:00.118  color_management | ...") to
+# stdout; they are not the benchmark's output.
+BPY_LOG = re.compile(r"^\d\d:\d\d\.\d{3}\s")
+
+
+@dataclass(frozen=True)
+class Section:
+    title: str
+    script: str
+    args: tuple[str, ...]  # the full run
+    quick_args: tuple[str, ...] | None  # None: not run with --quick
+    intro: str
+    needs: str = ""  # "valgrind", "bpy", "linux" or "2 cores"
+
+
+SECTIONS = [
+    Section(
+        "Accuracy and speed of every mode", "filter_modes.py",
+        ("--repeats", "5"), ("--repeats", "1", "--footprints", "200", "--size", "64", "--plane", "48"),
+        "Every mode on the standard footprint sets of `ffmip.synthetic` (isotropic squares, 4:1 and "
+        "16:1 rectangles, the grazing plane) on two RGBA float textures (the paper's checkerboard and "
+        "photograph-like value noise): ns/pixel on one thread and on all (medians of the timed runs, "
+        "which go round-robin over the modes, so each call starts with another mode's data in the "
+        "caches), texels read per pixel, RMSE against `reference` on the minified pixels "
+        "(`ffmip.metrics`), and both as ratios to trilinear in the same run. `I` is FFM with "
+        "`snapping=\"integer\"`, `box` with `collapsed=\"box\"`, `midline<1` with `midline_width=1`. "
+        "The last table holds every claim and target of `addon/targets.toml` against these "
+        "measurements. RMSE repeats exactly; timings move with the machine's load, ratios less."),
+    Section(
+        "Two threads against one", "threads.py",
+        (), ("--footprints", "200", "--repeats", "1", "--size", "64", "--plane", "48", "--call-sizes", "64,256"),
+        "Calls alternate between one and two threads; the worker threads either poll for the next "
+        "call between calls (the default, `ffmip.worker_spin()`) or sleep at once "
+        "(`set_worker_spin(0)`). A CPU-time ratio near 1 means two threads do one thread's work; the "
+        "second table shows what a call pays for its second thread beyond the work they share.",
+        needs="2 cores"),
+    Section(
+        "MIP levels on huge pages", "huge_pages.py",
+        (), ("--size", "512", "--footprints", "100", "--repeats", "1", "--rounds", "1"),
+        "The same calls in child processes with transparent huge pages allowed and switched off "
+        "(prctl), on a large random RGBA float texture; below 1, huge pages are faster.",
+        needs="linux"),
+    Section(
+        "Instructions per pixel", "instruction_counts.py",
+        (), None,
+        "valgrind's callgrind counts, which repeat exactly for the same build whatever the machine's "
+        "load: grazing-plane footprints on a 256² checkerboard, taken evenly across the plane.",
+        needs="valgrind"),
+    Section(
+        "The Blender layer", "footprints_blender.py",
+        ("--repeat", "5"), None,
+        "`ffmip.blender.footprints()` on a large mesh, and the demo's bake (every mode, files "
+        "written), with the bpy module.",
+        needs="bpy"),
+]
+
+
+def missing(needs: str) -> str | None:
+    """Why a section cannot run here, or None."""
+    if needs == "valgrind" and not shutil.which("valgrind"):
+        return "valgrind is not on PATH"
+    if needs == "bpy" and importlib.util.find_spec("bpy") is None:
+        return "bpy does not import in this interpreter"
+    if needs == "linux" and not sys.platform.startswith("linux"):
+        return "huge pages are requested on Linux only"
+    if needs == "2 cores" and (os.cpu_count() or 1) < 2:
+        return "needs at least two cores"
+    return None
+
+
+def run_section(section: Section, quick: bool) -> tuple[str, float]:
+    """(markdown body, seconds) of one section."""
+    args = section.quick_args if quick else section.args
+    if args is None:
+        return "Not run with `--quick`.\n", 0.0
+    why = missing(section.needs)
+    if why:
+        return f"Not run: {why}.\n", 0.0
+    t0 = time.perf_counter()
+    run = subprocess.run([sys.executable, str(HERE / section.script), *args], capture_output=True, text=True,
+                         cwd=ROOT, env={**os.environ, "PYTHONHASHSEED": "0"})
+    seconds = time.perf_counter() - t0
+    if run.returncode != 0:
+        raise RuntimeError(f"{section.script} {' '.join(args)} failed ({run.returncode}):\n{run.stderr[-3000:]}")
+    lines = []
+    for line in run.stdout.splitlines():
+        if BPY_LOG.match(line):
+            continue
+        # The script's title sits below the section's heading, its own
+        # sections below that.
+        heading = re.match(r"^(#+) ", line)
+        lines.append("#" * min(len(heading.group(1)) + 2, 4) + line[heading.end() - 1:] if heading else line)
+    body = "\n".join(lines).strip() + "\n"
+    command = " ".join(["python", f"benchmarks/{section.script}", *args])
+    return f"`{command}` ({seconds:.0f} s)\n\n{body}", seconds
+
+
+def git(*args: str) -> str:
+    try:
+        return subprocess.run(["git", *args], capture_output=True, text=True, cwd=ROOT, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+
+
+def machine() -> str:
+    """CPU model, hardware threads, memory, OS and interpreter, in one line."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+        cpu = re.search(r"^model name\s*:\s*(.+)$", info, re.M).group(1).strip()
+    except (OSError, AttributeError):
+        pass
+    memory = ""
+    try:
+        kib = int(re.search(r"^MemTotal:\s*(\d+)", Path("/proc/meminfo").read_text(), re.M).group(1))
+        memory = f", {kib / 2**20:.0f} GiB memory"
+    except (OSError, AttributeError):
+        pass
+    import numpy
+
+    return (f"{cpu}, {os.cpu_count()} hardware threads{memory}; {platform.system()} {platform.release()}; "
+            f"Python {platform.python_version()}, numpy {numpy.__version__}")
+
+
+def load() -> str:
+    try:
+        return " / ".join(f"{v:.1f}" for v in os.getloadavg())
+    except OSError:
+        return "unknown"
+
+
+def document(quick: bool) -> str:
+    """The whole doc, running every section."""
+    import ffmip
+
+    started = datetime.datetime.now(datetime.timezone.utc)
+    commit = git("rev-parse", "--short=12", "HEAD") or "unknown"
+    # The doc itself is the one file a run changes; any other change means the
+    # figures belong to no commit.
+    dirty = [line for line in git("status", "--porcelain", "--untracked-files=no").splitlines()
+             if not line.endswith("docs/performance.md")]
+    load_start = load()
+    bodies = []
+    total = 0.0
+    for section in SECTIONS:
+        body, seconds = run_section(section, quick)
+        total += seconds
+        bodies.append(f"## {section.title}\n\n{section.intro}\n\n{body}")
+    command = "./run perfdoc" + (" --quick" if quick else "")
+    head = [
+        "# Performance",
+        "",
+        f"Generated by `{command}` (`python benchmarks/performance_doc.py`); do not edit it, run it again.",
+        "Every figure below comes from that one run; ratios compare measurements of the same run.",
+        "",
+        f"- commit: `{commit}`" + (" with uncommitted changes" if dirty else "") + f", ffmip {ffmip.__version__}",
+        f"- machine: {machine()}",
+        f"- load average (1 / 5 / 15 min): {load_start} at the start, {load()} at the end",
+        f"- run: {started:%Y-%m-%d %H:%M} UTC, {total / 60:.1f} min of benchmarks"
+        + (" (`--quick`: tiny inputs, figures meaningless)" if quick else ""),
+        "",
+        "Sections: " + ", ".join(f"[{s.title}](#{anchor(s.title)})" for s in SECTIONS) + ".",
+        "",
+    ]
+    return "\n".join(head) + "\n" + "\n".join(bodies)
+
+
+def anchor(title: str) -> str:
+    """GitHub's anchor of a heading."""
+    return re.sub(r"[^a-z0-9 -]", "", title.lower()).replace(" ", "-")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "docs" / "performance.md"), help="the file to write")
+    ap.add_argument("--quick", action="store_true", help="tiny inputs, one run each: a smoke test")
+    args = ap.parse_args()
+    text = document(args.quick)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_text(text)
+    tmp.replace(out)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
