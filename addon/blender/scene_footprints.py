@@ -28,6 +28,7 @@ import bpy
 import numpy as np
 
 from .. import _native
+from ..camera_mapping import viewplane as _viewplane
 
 
 class FootprintError(ValueError):
@@ -101,30 +102,6 @@ def _camera_object(scene, camera):
             f"camera {camera.name!r} is {camera.data.type}; only perspective and orthographic cameras are supported"
         )
     return camera
-
-
-def _viewplane(cam, width: int, height: int, aspect_x: float, aspect_y: float):
-    """(xmin, xmax, ymin, ymax) of the view plane at distance clip_start
-    (perspective) or in camera units (orthographic); Blender's
-    BKE_camera_params_compute_viewplane with zoom 1 and no render border."""
-    ycor = aspect_y / aspect_x
-    if cam.type == "ORTHO":
-        pixsize = cam.ortho_scale
-    else:
-        sensor = cam.sensor_height if cam.sensor_fit == "VERTICAL" else cam.sensor_width
-        pixsize = sensor * cam.clip_start / cam.lens
-    fit = cam.sensor_fit
-    if fit == "AUTO":
-        fit = "HORIZONTAL" if aspect_x * width >= aspect_y * height else "VERTICAL"
-    viewfac = width if fit == "HORIZONTAL" else ycor * height
-    pixsize /= viewfac
-    dx, dy = cam.shift_x * viewfac, cam.shift_y * viewfac
-    return (
-        (-0.5 * width + dx) * pixsize,
-        (0.5 * width + dx) * pixsize,
-        (-0.5 * ycor * height + dy) * pixsize,
-        (0.5 * ycor * height + dy) * pixsize,
-    )
 
 
 @dataclass
