@@ -41,3 +41,18 @@ def _isolated_table_cache(tmp_path_factory):
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: minutes-long (EEVEE on software OpenGL); run with -m slow or FFMIP_SLOW=1")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Slow tests run only when asked for: ``-m slow`` (or an -m expression
+    naming it) or FFMIP_SLOW=1."""
+    if "slow" in (config.getoption("markexpr") or "") or os.environ.get("FFMIP_SLOW") == "1":
+        return
+    skip = pytest.mark.skip(reason="slow: run with -m slow or FFMIP_SLOW=1")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
