@@ -272,3 +272,49 @@ def remove(materials=None) -> list[str]:
     mats = bpy.data.materials if materials is None else _materials(None, None, materials)
     return [m.name for m in mats if remove_from(m)]
 
+
+# ---- Cycles' pixel filter ------------------------------------------------------------
+
+EXACT_FILTER_WIDTH = 0.01  # px: every sample lands within 0.005 px of the pixel centre
+_PREVIOUS_FILTER = "ffmip_previous_filter_width"
+
+
+def _is_exact(width: float) -> bool:
+    # The property is float32: 0.01 reads back as 0.0099999998.
+    return width <= EXACT_FILTER_WIDTH * (1 + 1e-6)
+
+
+def filter_note(scene) -> str | None:
+    """None when Cycles' pixel filter lets each render pixel show its bake
+    texel exactly; else what the current filter does to the bake."""
+    width = scene.cycles.filter_width
+    if _is_exact(width):
+        return None
+    return (f"Cycles' pixel filter is {width:g} px wide: each render pixel averages samples up to "
+            f"{width / 2:g} px from its centre, so it blends neighbouring bake texels (a second filter on the "
+            f"filtered bake) and the render is not the bake; {EXACT_FILTER_WIDTH:g} px shows it exactly")
+
+
+def set_exact_filter(scene) -> str:
+    """Sets ``scene.cycles.filter_width`` to :data:`EXACT_FILTER_WIDTH`,
+    keeping the first value it replaces in the scene for
+    :func:`restore_filter`; returns what changed, for the user."""
+    width = scene.cycles.filter_width
+    if _is_exact(width):
+        return f"Cycles pixel filter width is already {EXACT_FILTER_WIDTH:g} px"
+    if _PREVIOUS_FILTER not in scene:
+        scene[_PREVIOUS_FILTER] = width
+    scene.cycles.filter_width = EXACT_FILTER_WIDTH
+    return f"Cycles pixel filter width {width:g} -> {EXACT_FILTER_WIDTH:g} px, so each pixel shows its bake texel exactly (Remove restores it)"
+
+
+def restore_filter(scene) -> str | None:
+    """Puts back the filter width :func:`set_exact_filter` replaced, if it
+    did and the user has not changed it since; returns what changed."""
+    if _PREVIOUS_FILTER not in scene:
+        return None
+    width = scene.pop(_PREVIOUS_FILTER)
+    if not _is_exact(scene.cycles.filter_width):
+        return None  # changed by hand since: the user's choice wins
+    scene.cycles.filter_width = width
+    return f"Cycles pixel filter width restored to {width:g} px"

@@ -330,6 +330,43 @@ def test_bad_input_gives_clear_errors(scenes, tmp_path):
         materials.apply(scene, out=tmp_path / "bake", image=img)
 
 
+# ---- Operators ---------------------------------------------------------------------
+
+
+@pytest.fixture
+def operators():
+    from ffmip.ui.operators import apply_to_materials
+
+    for cls in apply_to_materials.classes:
+        bpy.utils.register_class(cls)
+    yield bpy.ops.ffmip
+    for cls in reversed(apply_to_materials.classes):
+        bpy.utils.unregister_class(cls)
+
+
+def test_operators_apply_set_the_filter_and_remove_restores_it(scenes, tmp_path, operators, capsys):
+    scene, img, mat = _scene(scenes)
+    _bake(scene, img, tmp_path / "bake")
+    before = _snapshot(mat)
+    scene.cycles.filter_width = 1.5
+    assert operators.apply_to_materials(out=str(tmp_path / "bake"), image=img.name, lookup="CAMERA") == {"FINISHED"}
+    assert scene.cycles.filter_width == pytest.approx(materials.EXACT_FILTER_WIDTH)
+    assert "1.5 -> 0.01 px" in capsys.readouterr().out
+    assert footprint_node.find_group().nodes[footprint_node.CAMERA_NODE].object == scene.camera
+    assert operators.remove_from_materials() == {"FINISHED"}
+    assert scene.cycles.filter_width == pytest.approx(1.5) and _snapshot(mat) == before
+
+    # Not setting it: the width stays and the report says what it does.
+    assert operators.apply_to_materials(out=str(tmp_path / "bake"), image=img.name, set_filter_width=False) == {"FINISHED"}
+    assert scene.cycles.filter_width == pytest.approx(1.5)
+    assert "blends neighbouring bake texels" in capsys.readouterr().out
+
+    with pytest.raises(RuntimeError, match="no bake folder"):
+        operators.apply_to_materials(out=str(tmp_path / "nowhere"), image=img.name)
+    with pytest.raises(RuntimeError, match="No image"):
+        operators.apply_to_materials(out=str(tmp_path / "bake"))
+
+
 @pytest.mark.slow
 def test_eevee_shows_the_bake(scenes, tmp_path):
     """Smoke test: EEVEE (software OpenGL here) finds the right texel in
