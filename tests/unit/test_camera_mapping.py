@@ -4,6 +4,8 @@ closed forms and against the view plane's own pixel centres."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -104,3 +106,9 @@ def test_bad_scale_and_points_are_named():
         reprojection(CameraParams(), 40, 30, aspect_x=0.0)
     with pytest.raises(ValueError, match=r"points must have shape \(\.\.\., 3\)"):
         reprojection(CameraParams(), 40, 30).uv([[1.0, 2.0]])
+
+
+def test_imports_without_bpy():
+    code = "import sys; sys.modules['bpy'] = None\nimport ffmip.camera_mapping\nprint('ok')"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr
