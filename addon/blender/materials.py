@@ -42,14 +42,15 @@ _FRAME = re.compile(r"frame_(\d+)\.exr$")
 @dataclass
 class Applied:
     """What :func:`apply` did: materials changed (names), the bake images
-    (mode -> image name), the group's name, the baked frames, and
-    (material, reason) for each target left alone."""
+    (mode -> image name), the group's name, the baked frames,
+    (material, reason) for each target left alone, and notes for the user."""
 
     materials: list = field(default_factory=list)
     images: dict = field(default_factory=dict)
     group: str = ""
     frames: list = field(default_factory=list)
     skipped: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
 
 
 def baked_frames(out, modes=None) -> dict[str, list[int]]:
@@ -144,6 +145,11 @@ def apply(scene, *, out, image, camera=None, materials=None, modes=None, lookup:
     baked = {m: _bake_image(out_path, m, f) for m, f in frames.items()}
     result = Applied(images={m: i.name for m, i in baked.items()}, group=group.name,
                      frames=sorted({f for fs in frames.values() for f in fs}))
+    for mode, fs in frames.items():
+        if len(fs) > 1 and fs[-1] - fs[0] + 1 != len(fs):
+            missing = sorted(set(range(fs[0], fs[-1] + 1)) - set(fs))
+            result.notes.append(f"{mode}: no bake for frames {_ranges(missing)} between {fs[0]} and {fs[-1]}; "
+                                f"the sequence has no image there (bake every frame for an animation)")
     for mat in _materials(scene, img, materials):
         remove_from(mat)
         origins = _originals(mat.node_tree, img)
@@ -160,6 +166,16 @@ def apply(scene, *, out, image, camera=None, materials=None, modes=None, lookup:
         else:
             result.skipped.append((mat.name, f"nothing uses the Color of its {img.name!r} Image Texture"))
     return result
+
+
+def _ranges(frames: list[int]) -> str:
+    """[2, 3, 4, 7] -> "2-4, 7"."""
+    runs, start = [], frames[0]
+    for a, b in zip(frames, frames[1:] + [None]):
+        if b != a + 1:
+            runs.append(str(a) if a == start else f"{start}-{a}")
+            start = b
+    return ", ".join(runs)
 
 
 def _materials(scene, image, materials) -> list:

@@ -159,7 +159,7 @@ def test_frame_range_uses_an_image_sequence(scenes, tmp_path):
     res = {f: _bake(scene, img, tmp_path / f"single{f}", frames=str(f)) for f in (2, 3)}
     _bake(scene, img, tmp_path / "bake", frames="2-3")
     done = materials.apply(scene, out=tmp_path / "bake", image=img, show="ffm")
-    assert done.frames == [2, 3]
+    assert done.frames == [2, 3] and not done.notes
     baked = bpy.data.images["FFMIP ffm"]
     assert baked.source == "SEQUENCE" and baked.colorspace_settings.name == "Non-Color"
     for frame in (3, 2):
@@ -168,6 +168,10 @@ def test_frame_range_uses_an_image_sequence(scenes, tmp_path):
         m = res[frame].mask
         err = np.abs(got[..., :3] - res[frame].last["ffm"][..., :3])[m].max()
         assert err <= 1e-6, f"frame {frame}: max error {err:.3g}"
+    # Frames baked with gaps: said, not hidden.
+    _bake(scene, img, tmp_path / "gaps", frames="1-5:2")
+    notes = materials.apply(scene, out=tmp_path / "gaps", image=img).notes
+    assert notes and notes[0].startswith("ffm: no bake for frames 2, 4 between 1 and 5")
 
 
 RENDER_WITHOUT_FFMIP = """

@@ -72,6 +72,8 @@ class FFMIP_OT_apply_to_materials(bpy.types.Operator):
         except (BakeError, FootprintError) as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        for note in done.notes:
+            self.report({"WARNING"}, note)
         for name, reason in done.skipped:
             self.report({"WARNING"}, f"Material {name!r} left alone: {reason}")
         if not done.materials:
