@@ -154,7 +154,9 @@ def apply(scene, *, out, image, camera=None, materials=None, modes=None, lookup:
         remove_from(mat)
         origins = _originals(mat.node_tree, img)
         if not origins:
-            result.skipped.append((mat.name, f"uses {img.name!r} only inside a node group, which other materials may share"))
+            inside = fpm._node_trees_use(mat.node_tree, img, set())
+            result.skipped.append((mat.name, f"uses {img.name!r} only inside a node group, which other materials may share"
+                                   if inside else f"does not use {img.name!r}"))
             continue
         wired = 0
         for orig in origins:

@@ -329,6 +329,13 @@ def test_bad_input_gives_clear_errors(scenes, tmp_path):
         materials.apply(scene, out=tmp_path / "bake", image=img, show="ewa")
     with pytest.raises(writer.BakeError, match="lookup must be one of"):
         materials.apply(scene, out=tmp_path / "bake", image=img, lookup="WINDOW")
+    other = bpy.data.materials.new("other")
+    if bpy.app.version < (5, 0, 0):  # node materials are the only kind from 5.0 on
+        other.use_nodes = True
+    assert materials.apply(scene, out=tmp_path / "bake", image=img, materials=["other"]).skipped == [
+        ("other", "does not use 'texture'")]
+    with pytest.raises(writer.BakeError, match="materials: no material 'nope'"):
+        materials.apply(scene, out=tmp_path / "bake", image=img, materials=["nope"])
     scene.camera.data.type = "PANO"
     with pytest.raises(fpm.FootprintError, match="only perspective and orthographic"):
         materials.apply(scene, out=tmp_path / "bake", image=img)
