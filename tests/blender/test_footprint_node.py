@@ -394,4 +394,5 @@ def test_eevee_shows_the_bake(scenes, tmp_path):
     got = _read(tmp_path / "eevee.exr")
     m = res.mask
     rel = np.abs(got[..., :3] - res.last["ffm"][..., :3])[m] / np.maximum(res.last["ffm"][..., :3][m], 1e-3)
-    assert np.median(rel) < 5e-3 and np.quantile(rel, 0.99) < 1e-2
+    # Half floats keep 11 bits (relative steps of 2^-11 to 2^-10); a neighbouring texel would be far off.
+    assert rel.max() < 4e-3, f"max relative error {rel.max():.2g}"
