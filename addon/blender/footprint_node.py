@@ -77,7 +77,9 @@ def find_group():
 def ensure_group(scene, camera=None):
     """Our "FFMIP Footprint Texture" group with ``camera``'s constants (see
     the module docstring); created on first use, rebuilt in place after
-    (the group ID stays, so every material that uses it follows)."""
+    (the group ID stays, so every material that uses it follows). Its
+    custom properties ``ffmip_camera`` and ``ffmip_size`` show a person
+    which camera and render size the constants are for."""
     cam_obj = fpm._camera_object(scene, camera)
     mapping = camera_reprojection(scene, cam_obj)
     group = find_group()
