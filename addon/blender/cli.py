@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .. import api
+from .. import api, farm
 from .. import bake as writer
 
 DEMO_DEFAULT_OUT = "ffmip-demo"
@@ -56,6 +56,7 @@ def add_commands(subparsers) -> None:
     d.add_argument("--save-blend", action="store_true", help="also save the scene as OUT/checkerboard.blend")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=_guarded(run_demo))
+    farm.add_commands(subparsers, _bake_arguments)
 
 
 def _guarded(run):
