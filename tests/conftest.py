@@ -36,7 +36,7 @@ REPO = Path(__file__).resolve().parents[1]
 REQUIRE_ENV = "FFMIP_REQUIRE_BPY"
 
 INSTALL_HINTS = {"bpy": "pip install bpy", "OpenImageIO": "pip install openimageio",
-                 "hypothesis": "pip install hypothesis"}
+                 "hypothesis": "pip install hypothesis", "openjd.cli": "pip install openjd-cli"}
 
 
 def requiring() -> bool:

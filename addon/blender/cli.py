@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .. import api, metrics
+from .. import api, farm, metrics
 from .. import bake as writer
 from .. import options as filter_options
 from ..errors import run_command
@@ -64,6 +64,7 @@ def add_commands(subparsers) -> None:
     d.add_argument("--save-blend", action="store_true", help="also save the scene as OUT/checkerboard.blend")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=run_demo)
+    farm.add_commands(subparsers, _bake_arguments)
 
 
 def _import_bpy():
