@@ -1,0 +1,182 @@
+"""Image files through OpenImageIO: the bake's float32 RGBA OpenEXR and 8-bit
+PNG previews, and texture files read for filtering; colour through
+:mod:`ffmip.io.colour` (OCIO). The only hand-written part is the atomic
+replace around each write.
+
+Arrays are [row, col, channel] with row 0 at v = 0, the bottom of the image;
+files store the top row first, so every read and write flips the rows.
+
+Output bytes depend only on the pixels and the installed OpenImageIO (its
+OpenEXR, libpng and zlib): OpenImageIO's EXR writer stamps the current time
+into ``capDate`` unless the spec's ``DateTime`` is set, so it is set empty
+(OpenImageIO 3.2 then writes no ``capDate``; 3.0 an empty one). No host name
+or software name is written by either.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import OpenImageIO as oiio
+
+from .colour import ColourConfig, ColourError
+
+
+class ImageFileError(ValueError):
+    """An image file cannot be read or written; the message names it."""
+
+
+def _reserve_temporary(path: Path) -> Path:
+    """Creates an empty, unique hidden file beside ``path``. It is created
+    with mode 0666 and the kernel applies the process umask at that moment,
+    so the final file gets the mode any new file would (no umask is read or
+    changed here)."""
+    while True:
+        tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            return tmp
+        except FileExistsError:
+            continue
+
+
+def _replace_atomically(path, write: Callable[[Path], None]) -> Path:
+    """Calls ``write(tmp)`` on a temporary file beside ``path``, then renames
+    it onto ``path``: readers see the old file or the whole new one, and a
+    failed write leaves no temporary behind."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _reserve_temporary(path)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write(path, data: bytes) -> Path:
+    """Writes ``data`` to a temporary file beside ``path`` and renames it onto
+    ``path``, so readers see the old file or the whole new one; returns the
+    path."""
+    return _replace_atomically(path, lambda tmp: tmp.write_bytes(data))
+
+
+def _rgba(image: np.ndarray) -> np.ndarray:
+    img = np.asarray(image)
+    if img.ndim != 3 or img.shape[2] != 4 or 0 in img.shape:
+        raise ValueError(f"image must be a non-empty (H, W, 4) RGBA array, got shape {img.shape}")
+    return img
+
+
+def _write_image(path, top_first: np.ndarray, fmt: str, attributes: dict) -> Path:
+    """Writes (H, W, 4) ``top_first`` (top row first) in the file format of
+    ``path``'s suffix, pixel type ``fmt``, with ``attributes`` on the spec."""
+    path = Path(path)
+    h, w = top_first.shape[:2]
+    spec = oiio.ImageSpec(w, h, 4, fmt)
+    spec.channelnames = ("R", "G", "B", "A")
+    spec.alpha_channel = 3
+    for name, value in attributes.items():
+        spec.attribute(name, value)
+
+    def write(tmp: Path) -> None:
+        out = oiio.ImageOutput.create(path.suffix.lstrip("."))
+        if out is None:
+            raise ImageFileError(f"OpenImageIO cannot write {path.suffix} files: {oiio.geterror()}")
+        try:
+            if not (out.open(str(tmp), spec) and out.write_image(np.ascontiguousarray(top_first))):
+                raise ImageFileError(f"cannot write {str(path)!r}: {out.geterror()}")
+        finally:
+            out.close()
+
+    return _replace_atomically(path, write)
+
+
+def write_exr(path, image: np.ndarray) -> Path:
+    """Writes ``image`` (H, W, 4) float32 RGBA, row 0 at the bottom, as a
+    float32 OpenEXR file: scanline, ZIP compression (16 rows a block),
+    colour as given (scene-linear), alpha as given (the bake's mask). The
+    values round-trip bit-exactly. Returns the path."""
+    img = _rgba(image).astype(np.float32, copy=False)
+    return _write_image(path, img[::-1], "float", {"compression": "zip", "DateTime": ""})
+
+
+def write_png(path, image: np.ndarray, colour: ColourConfig | None = None) -> Path:
+    """Writes scene-linear ``image`` (H, W, 4), row 0 at the bottom, as an
+    8-bit RGBA PNG preview: colour encoded to sRGB through OCIO
+    (``colour``: the config; None for OpenImageIO's built-in one), then
+    clipped to [0, 1] and rounded to 8 bits by OpenImageIO; alpha as given,
+    not premultiplied into the colour. Returns the path."""
+    img = _rgba(image).astype(np.float32, copy=False)
+    colour = colour or ColourConfig()
+    out = np.empty(img.shape, np.float32)
+    out[..., :3] = colour.from_scene_linear(img[..., :3], "sRGB")
+    out[..., 3] = img[..., 3]
+    np.clip(out, 0.0, 1.0, out=out)
+    return _write_image(path, out[::-1], "uint8", {"oiio:UnassociatedAlpha": 1})
+
+
+def read_texture(path, colorspace: str = "auto", colour: ColourConfig | None = None) -> np.ndarray:
+    """A texture file read with OpenImageIO as float32 (H, W, 4)
+    scene-linear RGBA, row 0 at the bottom (v = 0). Grey files fill R, G and
+    B; files without alpha get alpha 1.
+
+    colorspace: the file's colour space, decoded to ``colour.scene_linear``
+    through OCIO: any name, alias or role of the config (``colour``; None for
+    OpenImageIO's built-in config), "srgb" (the config's sRGB), "linear"
+    (already scene-linear), or "auto": the colour space the file declares
+    when the config knows it, else sRGB for 8/16-bit integer files and
+    scene-linear for float files. Raises :class:`ImageFileError` for a file
+    OpenImageIO cannot read, :class:`~ffmip.io.colour.ColourError` for a
+    colour space the config cannot decode. Colour comes as the file stores
+    it: straight where the format's alpha is straight (PNG), never
+    premultiplied by the reader."""
+    colour = colour or ColourConfig()
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)  # colour as stored (PNG: straight), not premultiplied on read
+    inp = oiio.ImageInput.open(str(path), config)
+    if inp is None:
+        raise ImageFileError(f"cannot read texture {str(path)!r}: {oiio.geterror()}")
+    try:
+        spec = inp.spec()
+        pixels = inp.read_image(0, 0, 0, spec.nchannels, "float")
+        if pixels is None:
+            raise ImageFileError(f"cannot read texture {str(path)!r}: {inp.geterror()}")
+    finally:
+        inp.close()
+    space = _file_colour_space(colour, spec, colorspace)
+    pixels = np.asarray(pixels, np.float32).reshape(spec.height, spec.width, spec.nchannels)
+    out = np.ones((spec.height, spec.width, 4), np.float32)
+    c = min(spec.nchannels, 4)
+    if c <= 2:  # grey (and alpha)
+        out[..., :3] = pixels[..., :1]
+        if c == 2:
+            out[..., 3] = pixels[..., 1]
+    else:
+        out[..., :c] = pixels[..., :c]
+    out[..., :3] = colour.to_scene_linear(out[..., :3], space)
+    return np.ascontiguousarray(out[::-1])
+
+
+def _file_colour_space(colour: ColourConfig, spec, colorspace: str) -> str:
+    """The config's name of the colour space a file's pixels are in."""
+    if colorspace == "linear":
+        return colour.scene_linear
+    if colorspace == "srgb":
+        return colour.resolve("sRGB")
+    if colorspace != "auto":
+        return colour.resolve(colorspace)
+    declared = spec.get_string_attribute("oiio:ColorSpace", "")
+    if declared:
+        try:
+            return colour.resolve(declared)
+        except ColourError:  # a name this config does not know: fall back on the pixel type
+            pass
+    is_float = spec.format.basetype in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE)
+    return colour.scene_linear if is_float else colour.resolve("sRGB")
