@@ -1,23 +1,44 @@
 """bpy images as ffmip textures: scene-linear float32 (H, W, 4), row 0 at
 the bottom (v = 0), which is the order ``Image.pixels`` already has.
 
-What ``Image.pixels`` holds depends on the buffer: a float buffer (EXR, HDR,
-float generated images) is already scene-linear; a byte buffer (PNG, JPEG,
-byte generated images) holds the file's values in the image's colour space,
-which is decoded here: sRGB through the sRGB transfer function, linear and
-non-colour spaces as they are. Other colour spaces are refused (bake from the
-file with ``image_file=`` and a colour space instead).
+What ``Image.pixels`` holds depends on the buffer (checked on bpy 4.5 and
+5.3): a float buffer (EXR, HDR, float generated images) is already
+scene-linear, Blender having decoded it from the image's colour space on
+load (it equals OCIO's conversion of the file's values to ``scene_linear``
+exactly); a byte buffer (PNG, JPEG, byte generated images) holds the stored
+values in the image's colour space, whatever that space is. Byte buffers are
+decoded here through OCIO (``ffmip.io.colour``) with the configuration the
+running Blender uses, so every colour space Blender offers for an image
+decodes as Blender decodes it; a space OCIO cannot invert is refused with the
+image's name.
 """
 
 from __future__ import annotations
 
+import functools
+import os
+
 import numpy as np
 
-from ..bake import BakeError, srgb_to_linear
+from ..bake import BakeError
+from ..io import ColourConfig, ColourError
 
-# Byte-image colour spaces whose values are used as they are.
-LINEAR_SPACES = {"Linear", "Linear Rec.709", "Non-Color", "Raw", "Linear CIE-XYZ E", "Generic Data"}
-SRGB_SPACES = {"sRGB", "sRGB 2.2"}
+
+def blender_colour_config() -> ColourConfig:
+    """The OCIO configuration the running Blender uses: ``$OCIO`` when set
+    (Blender honours it too), else the ``colormanagement/config.ocio`` that
+    this Blender ships."""
+    import bpy
+
+    # bpy 4.x's system_resource(path=...) finds folders only, so ask for the folder.
+    path = os.environ.get("OCIO") or os.path.join(
+        bpy.utils.system_resource("DATAFILES", path="colormanagement"), "config.ocio")
+    return _load_config(path)
+
+
+@functools.lru_cache(maxsize=4)
+def _load_config(path: str) -> ColourConfig:
+    return ColourConfig(path)
 
 
 def find_image(name_or_image):
@@ -35,7 +56,8 @@ def find_image(name_or_image):
 
 def image_texels(image) -> np.ndarray:
     """The image's pixels as scene-linear float32 (H, W, 4), row 0 at v = 0.
-    Works for file, packed and generated images."""
+    Works for file, packed and generated images, byte or float, in any colour
+    space Blender's OCIO configuration can decode."""
     image = find_image(image)
     if image.type in ("RENDER_RESULT", "COMPOSITING") or image.source not in ("FILE", "GENERATED"):
         raise BakeError(
@@ -61,13 +83,11 @@ def image_texels(image) -> np.ndarray:
             out[..., 3] = px[..., 1]
     if not image.is_float:
         space = image.colorspace_settings.name
-        if space in SRGB_SPACES:
-            out[..., :3] = srgb_to_linear(out[..., :3])
-        elif space not in LINEAR_SPACES:
-            raise BakeError(
-                f"image {image.name!r} is in colour space {space!r}; ffmip decodes sRGB and linear spaces "
-                f"({', '.join(sorted(SRGB_SPACES | LINEAR_SPACES))}); bake from the file with --image-file instead"
-            )
+        try:
+            out[..., :3] = blender_colour_config().to_scene_linear(out[..., :3], space)
+        except ColourError as e:
+            raise BakeError(f"image {image.name!r} is in colour space {space!r}, which ffmip cannot decode: {e}; "
+                            "choose another colour space for it, or bake from the file with --image-file") from e
     if not np.isfinite(out).all():
         raise BakeError(f"image {image.name!r} has NaN or infinite pixels")
     return out

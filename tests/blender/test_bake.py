@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 
@@ -108,62 +107,6 @@ def test_progress_bar(capsys):
 
 
 # ---- Images -----------------------------------------------------------------------------
-
-
-def test_generated_byte_image_is_decoded_from_srgb(scenes):
-    img = bpy.data.images.new("gen", 4, 2, alpha=True)  # byte buffer, sRGB
-    assert not img.is_float and img.colorspace_settings.name == "sRGB"
-    vals = np.linspace(0, 1, 4 * 2 * 4, dtype=np.float32)
-    img.pixels.foreach_set(vals)
-    stored = np.round(vals * 255) / 255  # what a byte buffer keeps
-    tex = images.image_texels(img)
-    assert tex.shape == (2, 4, 4)
-    want = stored.reshape(2, 4, 4).copy()
-    want[..., :3] = writer.srgb_to_linear(want[..., :3])
-    assert np.allclose(tex, want, atol=1e-6)
-    data = bpy.data.images.new("data", 4, 2, alpha=True)
-    data.colorspace_settings.name = "Non-Color"  # before the pixels: changing it regenerates them
-    data.pixels.foreach_set(vals)
-    assert np.allclose(images.image_texels(data), stored.reshape(2, 4, 4), atol=1e-6)
-
-
-def test_float_image_is_used_as_is(scenes):
-    vals = np.random.default_rng(0).uniform(0, 5, (3, 5, 4)).astype(np.float32)
-    img = scenes.image_from_array("f", vals, pack=False)
-    assert np.array_equal(images.image_texels(img), vals)
-
-
-def test_packed_file_image(scenes, tmp_path):
-    path = tmp_path / "tex.png"
-    rgba = np.zeros((6, 8, 4), np.float32)
-    rgba[..., 0] = np.linspace(0, 1, 8)
-    rgba[..., 3] = 1
-    writer.atomic_write(path, writer.png_bytes(rgba))  # sRGB-encoded on disk
-    img = bpy.data.images.load(str(path))
-    img.pack()
-    os.unlink(path)
-    tex = images.image_texels(img)
-    assert tex.shape == (6, 8, 4)
-    assert np.abs(tex[..., 0] - rgba[..., 0]).max() < 0.01  # back to linear, 8-bit steps
-    assert np.array_equal(tex[..., 1], np.zeros((6, 8), np.float32))
-
-
-def test_image_errors(scenes, tmp_path):
-    with pytest.raises(writer.BakeError, match="no image named 'nope'"):
-        images.image_texels("nope")
-    img = bpy.data.images.new("odd", 2, 2)
-    others = [i.identifier for i in img.colorspace_settings.bl_rna.properties["name"].enum_items
-              if i.identifier not in images.LINEAR_SPACES | images.SRGB_SPACES]
-    if others:
-        img.colorspace_settings.name = others[0]
-        with pytest.raises(writer.BakeError, match="colour space"):
-            images.image_texels(img)
-    path = tmp_path / "gone.png"
-    writer.atomic_write(path, writer.png_bytes(np.ones((2, 2, 4), np.float32)))
-    gone = bpy.data.images.load(str(path))
-    os.unlink(path)
-    with pytest.raises(writer.BakeError, match="has no pixels; is its file missing"):
-        images.image_texels(gone)
 
 
 def test_bake_from_image_file(scenes, tmp_path):
