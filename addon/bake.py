@@ -5,10 +5,9 @@ footprints to, usable on any (quads, mask) such as ``synthetic.plane_view``.
 Per mode and frame it writes, under ``out/<mode>/``:
 
 - ``frame_NNNN.exr``: float32 RGBA, ZIP-compressed scanline OpenEXR,
-  scene-linear colour, alpha = the footprint mask (written by the small
-  writer here, so no image library is needed and the bytes depend only on the
-  pixels and zlib);
-- ``frame_NNNN.png``: 8-bit sRGB preview of the same, alpha = mask;
+  scene-linear colour, alpha = the footprint mask;
+- ``frame_NNNN.png``: 8-bit sRGB preview of the same, alpha = mask
+  (both written by ``ffmip.io`` through OpenImageIO);
 - ``stats.json``: per frame the wall time, texels per pixel, the MIP level
   histogram (pixels per whole level, finest first) and the path distribution (for ffm_adaptive: the paper's table,
   pixels by trilinear, by FFM with M texels, by two windows up to 2 M).
@@ -22,175 +21,19 @@ the same bytes, except the ``timing`` entries of stats.json (set
 from __future__ import annotations
 
 import json
-import os
-import struct
-import sys
-import tempfile
 import time
-import zlib
 from pathlib import Path
 
 import numpy as np
 
-from . import api
+from . import api, io
 from ._native import Path as PathCode
-
-_UMASK = os.umask(0o022)
-os.umask(_UMASK)
 
 PATH_NAMES = {int(v): name for name, v in PathCode.__members__.items()}
 
 
 class BakeError(ValueError):
     """A bake cannot run as asked; the message says why."""
-
-
-# ---- Colour ------------------------------------------------------------------------
-
-
-def srgb_to_linear(x: np.ndarray) -> np.ndarray:
-    """The sRGB transfer function, decoded (IEC 61966-2-1)."""
-    x = np.asarray(x, np.float32)
-    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4).astype(np.float32)
-
-
-def linear_to_srgb(x: np.ndarray) -> np.ndarray:
-    x = np.clip(np.asarray(x, np.float64), 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
-
-
-# ---- Files -------------------------------------------------------------------------
-
-
-def atomic_write(path, data: bytes) -> None:
-    """Writes ``data`` to a temporary file beside ``path``, then renames it
-    onto ``path``: readers see the old file or the whole new one."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
-def _rgba(image: np.ndarray) -> np.ndarray:
-    img = np.asarray(image)
-    if img.ndim != 3 or img.shape[2] != 4:
-        raise ValueError(f"image must be (H, W, 4) RGBA, got {img.shape}")
-    return img
-
-
-def exr_bytes(image: np.ndarray) -> bytes:
-    """A float32 RGBA OpenEXR file (scanline, ZIP compression, 16 rows a
-    block) of ``image`` (H, W, 4), row 0 at the bottom (it is written top
-    row first, as EXR stores it)."""
-    img = _rgba(image).astype("<f4")
-    h, w = img.shape[:2]
-
-    def attr(name: str, kind: str, value: bytes) -> bytes:
-        return name.encode() + b"\0" + kind.encode() + b"\0" + struct.pack("<i", len(value)) + value
-
-    chans = b"".join(c.encode() + b"\0" + struct.pack("<iB3xii", 2, 0, 1, 1) for c in "ABGR") + b"\0"
-    box = struct.pack("<iiii", 0, 0, w - 1, h - 1)
-    header = (
-        struct.pack("<ii", 20000630, 2)
-        + attr("channels", "chlist", chans)
-        + attr("compression", "compression", b"\x03")  # ZIP_COMPRESSION
-        + attr("dataWindow", "box2i", box)
-        + attr("displayWindow", "box2i", box)
-        + attr("lineOrder", "lineOrder", b"\x00")
-        + attr("pixelAspectRatio", "float", struct.pack("<f", 1.0))
-        + attr("screenWindowCenter", "v2f", struct.pack("<ff", 0.0, 0.0))
-        + attr("screenWindowWidth", "float", struct.pack("<f", 1.0))
-        + b"\0"
-    )
-    top_first = img[::-1]
-    planar = top_first[:, :, [3, 2, 1, 0]].transpose(0, 2, 1)  # per row: A..., B..., G..., R...
-    blocks = []
-    for y in range(0, h, 16):
-        raw = np.ascontiguousarray(planar[y : y + 16]).tobytes()
-        b = np.frombuffer(raw, np.uint8)
-        t = np.concatenate([b[0::2], b[1::2]]).astype(np.int16)
-        t[1:] = (t[1:] - t[:-1] + 384) & 0xFF  # OpenEXR's predictor
-        packed = zlib.compress(t.astype(np.uint8).tobytes(), 6)
-        data = packed if len(packed) < len(raw) else raw
-        blocks.append(struct.pack("<ii", y, len(data)) + data)
-    offsets, pos = [], len(header) + 8 * len(blocks)
-    for blk in blocks:
-        offsets.append(pos)
-        pos += len(blk)
-    return header + struct.pack(f"<{len(offsets)}Q", *offsets) + b"".join(blocks)
-
-
-def png_bytes(image: np.ndarray) -> bytes:
-    """An 8-bit RGBA PNG preview of scene-linear ``image`` (H, W, 4), row 0
-    at the bottom: colour through the sRGB transfer function, alpha as is."""
-    img = _rgba(image)
-    h, w = img.shape[:2]
-    out = np.empty((h, w, 4), np.uint8)
-    out[..., :3] = np.round(linear_to_srgb(img[..., :3]) * 255)
-    out[..., 3] = np.round(np.clip(img[..., 3], 0, 1) * 255)
-    rows = np.concatenate([np.zeros((h, 1), np.uint8), out[::-1].reshape(h, w * 4)], 1)
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-
-    return (
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
-        + chunk(b"IDAT", zlib.compress(rows.tobytes(), 6))
-        + chunk(b"IEND", b"")
-    )
-
-
-def read_texture(path, colorspace: str = "auto") -> np.ndarray:
-    """A texture file read with OpenImageIO as float32 (H, W, 4)
-    scene-linear, row 0 at the bottom (v = 0).
-
-    colorspace: "auto" (8/16-bit integer files are sRGB, float files are
-    linear, unless the file says otherwise), "srgb" or "linear"."""
-    try:
-        import OpenImageIO as oiio
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise BakeError("reading texture files needs OpenImageIO (pip install openimageio)") from e
-    if colorspace not in ("auto", "srgb", "linear"):
-        raise BakeError(f"colorspace must be auto, srgb or linear, got {colorspace!r}")
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise BakeError(f"cannot read texture {str(path)!r}: {oiio.geterror()}")
-    try:
-        spec = inp.spec()
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, "float")
-    finally:
-        inp.close()
-    if pixels is None:
-        raise BakeError(f"cannot read texture {str(path)!r}")
-    pixels = np.asarray(pixels, np.float32).reshape(spec.height, spec.width, spec.nchannels)
-    if colorspace == "auto":
-        named = spec.get_string_attribute("oiio:ColorSpace", "").lower()
-        is_float = spec.format.basetype in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE)
-        srgb = "srgb" in named or (not is_float and not any(k in named for k in ("linear", "raw", "scene")))
-    else:
-        srgb = colorspace == "srgb"
-    out = np.ones((spec.height, spec.width, 4), np.float32)
-    c = min(spec.nchannels, 4)
-    if c <= 2:  # grey (and alpha)
-        out[..., :3] = pixels[..., :1]
-        if c == 2:
-            out[..., 3] = pixels[..., 1]
-    else:
-        out[..., :c] = pixels[..., :c]
-    if srgb:
-        out[..., :3] = srgb_to_linear(out[..., :3])
-    return np.ascontiguousarray(out[::-1])
 
 
 # ---- Filtering and statistics -----------------------------------------------------
@@ -252,28 +95,6 @@ def rmse(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> float:
     return float(np.sqrt(np.mean(d * d)))
 
 
-class Progress:
-    """A one-line text progress bar on stderr (plain lines when not a
-    terminal)."""
-
-    def __init__(self, total: int, enabled: bool = True, stream=None):
-        self.total, self.done, self.enabled = max(total, 1), 0, enabled
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-
-    def step(self, label: str) -> None:
-        self.done += 1
-        if not self.enabled:
-            return
-        filled = round(30 * self.done / self.total)
-        line = f"[{'#' * filled}{'.' * (30 - filled)}] {self.done}/{self.total} {label}"
-        if self.tty:
-            self.stream.write("\r" + line.ljust(79) + ("\n" if self.done >= self.total else ""))
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-
-
 def frame_name(frame: int) -> str:
     return f"frame_{frame:04d}"
 
@@ -282,8 +103,8 @@ def write_frame(out_dir, mode: str, frame: int, rgba: np.ndarray) -> list[Path]:
     """Writes ``out/<mode>/frame_NNNN.exr`` and ``.png``; returns the paths."""
     base = Path(out_dir) / mode / frame_name(frame)
     exr, png = base.with_suffix(".exr"), base.with_suffix(".png")
-    atomic_write(exr, exr_bytes(rgba))
-    atomic_write(png, png_bytes(rgba))
+    io.write_exr(exr, rgba)
+    io.write_png(png, rgba)
     return [exr, png]
 
 
@@ -292,7 +113,7 @@ def write_stats(out_dir, mode: str, header: dict, frames: list[dict]) -> Path:
     and the per-frame statistics."""
     path = Path(out_dir) / mode / "stats.json"
     doc = dict(header, mode=mode, frames=frames)
-    atomic_write(path, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
+    io.atomic_write(path, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
     return path
 
 

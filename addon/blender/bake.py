@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import api
+from .. import api, io
 from .. import bake as writer
 from .._version import __version__
 from . import scene_footprints as fpm
@@ -98,7 +98,8 @@ def bake_scene(
         image: the scene's texture (``bpy.types.Image`` or name); it also
             picks the default target objects (meshes whose material uses it).
         image_file: a texture file instead (read with OpenImageIO), with
-            ``colorspace`` "auto", "srgb" or "linear"; targets then default to
+            ``colorspace`` "auto", "srgb", "linear" or a colour space of
+            Blender's OCIO configuration (see ``ffmip.io.read_texture``); targets then default to
             every visible mesh unless ``objects`` or ``image`` says otherwise.
         modes: list or comma-separated names, or "all".
         frames: see :func:`parse_frames`; default the current frame.
@@ -119,7 +120,7 @@ def bake_scene(
         raise writer.BakeError("give the texture: image= (a bpy image or its name) or image_file= (a file)")
     img = images.find_image(image) if image is not None else None
     if image_file is not None:
-        texels = writer.read_texture(image_file, colorspace)
+        texels = io.read_texture(image_file, colorspace, images.blender_colour_config())
         source = {"file": Path(image_file).name, "colorspace": colorspace}
     else:
         texels = images.image_texels(img)
@@ -142,7 +143,7 @@ def bake_scene(
         "scene": scene.name,
     }
     result = BakeResult(out=out, modes=modes, frames=frame_list, stats={m: [] for m in modes})
-    bar = writer.Progress(len(frame_list) * (len(modes) + 1), enabled=progress)
+    bar = io.progress_bar(len(frame_list) * (len(modes) + 1), enabled=progress)
     frame_before = scene.frame_current
     wm = _window_manager() if progress else None
     if wm is not None:
@@ -155,7 +156,8 @@ def bake_scene(
             fp = fpm.footprints(scene, camera=camera, objects=objects, uv_map=uv_map, image=img if objects is None else None,
                                 threads=threads)
             fp_seconds = time.perf_counter() - t0
-            bar.step(f"frame {frame}: footprints")
+            bar.set_description_str(f"frame {frame}: footprints", refresh=False)
+            bar.update(1)
             header.update(camera=fp.camera, objects=list(fp.objects), size=[fp.shape[1], fp.shape[0]])
             result.mask = fp.mask
             for mode in modes:
@@ -168,10 +170,12 @@ def bake_scene(
                 result.stats[mode].append(st)
                 result.files.append(writer.write_stats(out, mode, header, result.stats[mode]))
                 result.last[mode] = rgba
-                bar.step(f"frame {frame}: {mode}")
+                bar.set_description_str(f"frame {frame}: {mode}", refresh=False)
+                bar.update(1)
                 if wm is not None:
-                    wm.progress_update(bar.done)
+                    wm.progress_update(bar.n)
     finally:
+        bar.close()
         if wm is not None:
             wm.progress_end()
         if scene.frame_current != frame_before:

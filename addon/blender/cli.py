@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .. import api
+from .. import api, io
 from .. import bake as writer
 
 DEMO_DEFAULT_OUT = "ffmip-demo"
@@ -25,8 +25,9 @@ def _bake_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--image", help="name of the scene's image to filter (its materials pick the target objects)")
     p.add_argument("--image-file", help="read the texture from this file with OpenImageIO instead (with --image, "
                    "that image still picks the objects and the wrap)")
-    p.add_argument("--colorspace", default="auto", choices=("auto", "srgb", "linear"),
-                   help="colour space of --image-file (default: auto, from the file)")
+    p.add_argument("--colorspace", default="auto",
+                   help="colour space of --image-file: auto (default, from the file), srgb, linear, or any colour "
+                   "space of Blender's OCIO configuration (e.g. ACEScg, 'AgX Base sRGB', Non-Color)")
     p.add_argument("--modes", default="all", help=f"comma-separated modes or 'all' (default): {','.join(api.MODES)}")
     p.add_argument("--out", default="ffmip-bake", help="output folder (default: ./ffmip-bake)")
     p.add_argument("--frames", help="N, A-B, A-B:STEP or 'scene' (default: the current frame)")
@@ -153,7 +154,7 @@ def run_demo(args) -> int:
     table = summary_table(res)
     head = (f"ffmip demo: the paper's checkerboard ({args.texture}x{args.texture}, 16x16 squares) on a plane "
             f"seen at a grazing angle, {args.size}x{args.size} pixels\n\n")
-    writer.atomic_write(out / "summary.txt", (head + table).encode())
+    io.atomic_write(out / "summary.txt", (head + table).encode())
     print(head + table, end="")
     print(f"\nimages, stats.json per mode and summary.txt in {out}/ ({time.perf_counter() - t0:.1f} s in all)")
     return 0

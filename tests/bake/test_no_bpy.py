@@ -12,7 +12,7 @@ def _run(code):
 
 
 def test_core_and_cli_import_without_bpy():
-    r = _run("import ffmip, ffmip.bake, ffmip.blender, ffmip.blender.cli, ffmip.__main__\n"
+    r = _run("import ffmip, ffmip.bake, ffmip.io, ffmip.blender, ffmip.blender.cli, ffmip.__main__\n"
              "assert 'bpy' not in sys.modules or sys.modules['bpy'] is None\nprint('ok')")
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
 

@@ -14,6 +14,7 @@ bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
 import ffmip
 from ffmip import bake as writer
+from ffmip import io
 from ffmip.blender import bake, cli, images
 from ffmip.blender import scene_footprints as fpm
 
@@ -98,14 +99,6 @@ def test_parse_frames(scenes):
             bake.parse_frames(bad, scene)
 
 
-def test_progress_bar(capsys):
-    p = writer.Progress(2)
-    p.step("one")
-    p.step("two")
-    err = capsys.readouterr().err
-    assert "1/2 one" in err and "[" + "#" * 30 + "] 2/2 two" in err
-
-
 # ---- Images -----------------------------------------------------------------------------
 
 
@@ -115,7 +108,7 @@ def test_bake_from_image_file(scenes, tmp_path):
     tex = np.random.default_rng(2).uniform(0, 1, (32, 32, 4)).astype(np.float32)
     tex[..., 3] = 1
     path = tmp_path / "t.exr"
-    writer.atomic_write(path, writer.exr_bytes(tex))
+    io.write_exr(path, tex)
     res = bake.bake_scene(scene, out=tmp_path / "o", image_file=path, modes=["bilinear"], objects=["ground"],
                           progress=False)
     fp = fpm.footprints(scene)
@@ -213,4 +206,5 @@ def test_blender_reads_the_written_files(scenes, tmp_path):
     png.pixels.foreach_get(b)
     b = b.reshape(48, 48, 4)
     assert np.array_equal(np.round(b[..., 3] * 255), np.round(want[..., 3] * 255))
-    assert np.abs(b[on, :3] - writer.linear_to_srgb(want[on, :3])).max() < 1 / 255 + 1e-6
+    srgb = np.clip(io.ColourConfig().from_scene_linear(want[..., :3], "sRGB"), 0, 1)
+    assert np.abs(b[on, :3] - srgb[on]).max() < 1 / 255 + 1e-6

@@ -15,7 +15,7 @@ bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
 from ffmip import bake as writer
 from ffmip import io
-from ffmip.blender import images
+from ffmip.blender import bake, cli, images
 
 
 # IEC 61966-2-1's sRGB decoding of each byte value (and of 256, for the last step's size).
@@ -147,3 +147,21 @@ def test_image_errors(scenes, tmp_path):
     os.unlink(path)
     with pytest.raises(writer.BakeError, match="has no pixels; is its file missing"):
         images.image_texels(gone)
+
+
+def test_image_file_in_any_colour_space(scenes, tmp_path, capsys):
+    """--image-file decodes through Blender's config too; a space it lacks is
+    one line and exit status 2."""
+    scene = scenes.checkerboard(size=24, texture=32, squares=4)
+    rgba = np.random.default_rng(3).uniform(0, 1, (8, 8, 4)).astype(np.float32)
+    path = io.write_png(tmp_path / "t.png", rgba)
+    res = bake.bake_scene(scene, out=tmp_path / "a", image_file=path, colorspace="ACEScg", objects=["ground"],
+                          modes=["bilinear"], progress=False)
+    assert res.files
+    stored = io.read_texture(path, "Non-Color", images.blender_colour_config())
+    assert np.allclose(io.read_texture(path, "ACEScg", images.blender_colour_config())[..., :3],
+                       _ocio(stored[..., :3], "ACEScg"), atol=1e-6)
+    assert cli.main(["bake", "--image-file", str(path), "--colorspace", "Bogus", "--objects", "ground",
+                     "--out", str(tmp_path / "b"), "--quiet"]) == 2
+    assert "colour space 'Bogus' is not in the OCIO configuration" in capsys.readouterr().err
+    assert not (tmp_path / "b").exists()
