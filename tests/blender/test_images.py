@@ -149,6 +149,37 @@ def test_image_errors(scenes, tmp_path):
         images.image_texels(gone)
 
 
+# ---- The Image Texture node's extension -------------------------------------------------
+
+
+def _board_node(scenes):
+    scene = scenes.checkerboard(size=24, texture=32, squares=4)
+    node = next(n for n in bpy.data.objects["ground"].active_material.node_tree.nodes if n.type == "TEX_IMAGE")
+    return scene, node
+
+
+def test_extension_gives_the_wrap(scenes):
+    _, node = _board_node(scenes)
+    ground = [bpy.data.objects["ground"]]
+    for extension, wrap in (("REPEAT", "repeat"), ("EXTEND", "clamp"), ("CLIP", "black")):
+        node.extension = extension
+        assert images.image_wrap(node.image, ground) == wrap
+    assert images.image_wrap(node.image, []) == "repeat"
+
+
+def test_mirror_extension_is_refused_unless_a_wrap_is_given(scenes, tmp_path):
+    scene, node = _board_node(scenes)
+    node.extension = "MIRROR"
+    material = bpy.data.objects["ground"].active_material.name
+    with pytest.raises(writer.BakeError, match=rf"node {node.name!r} in material {material!r} uses extension MIRROR"
+                                               r".*--wrap repeat\|clamp\|black"):
+        bake.bake_scene(scene, out=tmp_path / "a", image="checkerboard", modes=["trilinear"], progress=False)
+    assert not (tmp_path / "a").exists()
+    res = bake.bake_scene(scene, out=tmp_path / "b", image="checkerboard", modes=["trilinear"], wrap="clamp",
+                          progress=False)
+    assert res.files
+
+
 def test_image_file_in_any_colour_space(scenes, tmp_path, capsys):
     """--image-file decodes through Blender's config too; a space it lacks is
     one line and exit status 2."""
