@@ -23,6 +23,7 @@ so that is kept rather than a hand-written formula.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,12 @@ BUILTIN_SCENE_LINEAR = "Linear Rec.709 (sRGB)"
 class ColourError(ValueError):
     """A colour configuration or colour space cannot be used as asked; the
     message says which and why."""
+
+
+@functools.lru_cache(maxsize=1)
+def builtin_config() -> "ColourConfig":
+    """OpenImageIO's built-in configuration, loaded once."""
+    return ColourConfig()
 
 
 class ColourConfig:
@@ -58,6 +65,10 @@ class ColourConfig:
                 raise ColourError(f"no OCIO configuration file at {str(path)!r}")
             self.path, scene_linear = str(path), "scene_linear"
         self._config = oiio.ColorConfig(self.path)
+        # OpenImageIO's shared default ColorConfig keeps its OCIO processors; a conversion with a
+        # config named by path re-reads that config on every call. Use the shared one when it is
+        # this config (the built-in one, no $OCIO).
+        self._shared = self.path == BUILTIN and oiio.ColorConfig().configname() == BUILTIN
         error = self._config.geterror()
         if error:
             ocio = oiio.get_string_attribute("opencolorio_version")
@@ -96,8 +107,11 @@ class ColourConfig:
             raise ValueError(f"rgb must be (H, W, 3), got shape {rgb.shape}")
         if src == dst or rgb.size == 0:
             return rgb.copy()
-        out = oiio.ImageBufAlgo.colorconvert(oiio.ImageBuf(np.ascontiguousarray(rgb)), src, dst, False, "", "",
-                                             self.path)
+        buf = oiio.ImageBuf(np.ascontiguousarray(rgb))
+        if self._shared:
+            out = oiio.ImageBufAlgo.colorconvert(buf, src, dst, False)
+        else:
+            out = oiio.ImageBufAlgo.colorconvert(buf, src, dst, False, "", "", self.path)
         if out.has_error:
             raise ColourError(f"OCIO cannot convert {src!r} to {dst!r} with {self.path!r}: {out.geterror()}")
         return np.asarray(out.get_pixels(oiio.FLOAT), np.float32).reshape(rgb.shape)

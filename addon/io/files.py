@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 import OpenImageIO as oiio
 
-from .colour import ColourConfig, ColourError
+from .colour import ColourConfig, ColourError, builtin_config
 
 
 class ImageFileError(ValueError):
@@ -114,12 +114,14 @@ def write_png(path, image: np.ndarray, colour: ColourConfig | None = None) -> Pa
     clipped to [0, 1] and rounded to 8 bits by OpenImageIO; alpha as given,
     not premultiplied into the colour. Returns the path."""
     img = _rgba(image).astype(np.float32, copy=False)
-    colour = colour or ColourConfig()
+    colour = colour or builtin_config()
     out = np.empty(img.shape, np.float32)
     out[..., :3] = colour.from_scene_linear(img[..., :3], "sRGB")
     out[..., 3] = img[..., 3]
-    np.clip(out, 0.0, 1.0, out=out)
-    return _write_image(path, out[::-1], "uint8", {"oiio:UnassociatedAlpha": 1})
+    # Quantised by an ImageBuf before writing: the same rounding as handing ImageOutput floats, without
+    # its slower float-to-8-bit path.
+    quantised = oiio.ImageBuf(np.ascontiguousarray(out[::-1])).get_pixels(oiio.UINT8)
+    return _write_image(path, quantised, "uint8", {"oiio:UnassociatedAlpha": 1})
 
 
 def read_texture(path, colorspace: str = "auto", colour: ColourConfig | None = None) -> np.ndarray:
@@ -137,7 +139,7 @@ def read_texture(path, colorspace: str = "auto", colour: ColourConfig | None = N
     colour space the config cannot decode. Colour comes as the file stores
     it: straight where the format's alpha is straight (PNG), never
     premultiplied by the reader."""
-    colour = colour or ColourConfig()
+    colour = colour or builtin_config()
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)  # colour as stored (PNG: straight), not premultiplied on read
     inp = oiio.ImageInput.open(str(path), config)

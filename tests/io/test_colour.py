@@ -5,6 +5,9 @@ independently of OCIO."""
 from __future__ import annotations
 
 import importlib.util
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -112,3 +115,20 @@ def test_blender_config_from_the_bpy_package():
     direct = oiio.ImageBufAlgo.colorconvert(oiio.ImageBuf(rgb), "ACEScg", "scene_linear", False, "", "", str(path))
     assert np.array_equal(c.to_scene_linear(rgb, "ACEScg"), direct.get_pixels(oiio.FLOAT))
     assert_decodes_srgb(c.to_scene_linear(rgb, "sRGB"), rgb)
+
+
+def test_builtin_config_ignores_the_ocio_variable(tmp_path):
+    """A decoy $OCIO config whose sRGB is the identity must not change what
+    the built-in config gives (OpenImageIO's shared default follows $OCIO)."""
+    decoy = tmp_path / "decoy.ocio"
+    decoy.write_text("ocio_profile_version: 2\nroles:\n  scene_linear: Linear Rec.709 (sRGB)\n"
+                     "  default: Linear Rec.709 (sRGB)\ncolorspaces:\n"
+                     "  - !<ColorSpace>\n    name: Linear Rec.709 (sRGB)\n"
+                     "  - !<ColorSpace>\n    name: sRGB Encoded Rec.709 (sRGB)\n    aliases: [sRGB]\n")
+    code = ("import numpy as np\nfrom ffmip.io import ColourConfig\n"
+            "x = np.full((1, 1, 3), 0.5, np.float32)\n"
+            "print(float(ColourConfig().to_scene_linear(x, 'sRGB')[0, 0, 0]))\n")
+    env = dict(os.environ, OCIO=str(decoy))
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert float(run.stdout) == pytest.approx(float(iec_srgb_decode(0.5)), rel=1e-4)
