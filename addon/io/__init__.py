@@ -8,7 +8,7 @@ The package is ``ffmip.io``; inside ffmip every import is absolute or
 explicitly relative, so it never hides the standard library's ``io``.
 """
 
-from .colour import ColourConfig, ColourError
+from .colour import ColourConfig, ColourError, builtin_config
 from .files import ImageFileError, atomic_write, read_texture, write_exr, write_png
 from .progress import progress_bar
 
@@ -17,6 +17,7 @@ __all__ = [
     "ColourError",
     "ImageFileError",
     "atomic_write",
+    "builtin_config",
     "progress_bar",
     "read_texture",
     "write_exr",

@@ -39,7 +39,7 @@ class ColourError(ValueError):
 
 
 @functools.lru_cache(maxsize=1)
-def builtin_config() -> "ColourConfig":
+def builtin_config() -> ColourConfig:
     """OpenImageIO's built-in configuration, loaded once."""
     return ColourConfig()
 
@@ -65,14 +65,14 @@ class ColourConfig:
                 raise ColourError(f"no OCIO configuration file at {str(path)!r}")
             self.path, scene_linear = str(path), "scene_linear"
         self._config = oiio.ColorConfig(self.path)
-        # OpenImageIO's shared default ColorConfig keeps its OCIO processors; a conversion with a
-        # config named by path re-reads that config on every call. Use the shared one when it is
-        # this config (the built-in one, no $OCIO).
-        self._shared = self.path == BUILTIN and oiio.ColorConfig().configname() == BUILTIN
         error = self._config.geterror()
         if error:
             ocio = oiio.get_string_attribute("opencolorio_version")
             raise ColourError(f"OpenImageIO {oiio.VERSION_STRING} (OCIO {ocio}) cannot load {self.path!r}: {error}")
+        # OpenImageIO's shared default ColorConfig keeps its OCIO processors; a conversion with a
+        # config named by path re-reads that config on every call. Use the shared one when it is
+        # this config (the built-in one, no $OCIO).
+        self._shared = self.path == BUILTIN and oiio.ColorConfig().configname() == BUILTIN
         self.names = tuple(self._config.getColorSpaceNames())
         self.scene_linear = self.resolve(scene_linear)
 

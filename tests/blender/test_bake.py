@@ -206,5 +206,5 @@ def test_blender_reads_the_written_files(scenes, tmp_path):
     png.pixels.foreach_get(b)
     b = b.reshape(48, 48, 4)
     assert np.array_equal(np.round(b[..., 3] * 255), np.round(want[..., 3] * 255))
-    srgb = np.clip(io.ColourConfig().from_scene_linear(want[..., :3], "sRGB"), 0, 1)
+    srgb = np.clip(io.builtin_config().from_scene_linear(want[..., :3], "sRGB"), 0, 1)
     assert np.abs(b[on, :3] - srgb[on]).max() < 1 / 255 + 1e-6
