@@ -30,7 +30,8 @@ import shlex
 from pathlib import Path
 
 from . import bake as writer
-from .bake import BakeError
+from . import io
+from .errors import BakeError
 
 CHUNKS_DIR = ".chunks"
 TEMPLATE_SCHEMA = "jobtemplate-2023-09"
@@ -195,7 +196,7 @@ def write_bundle(bundle, *, scene, out, frames: str, chunk: int, bake_args: list
     for filename, text in (("template.json", json.dumps(template, indent=2) + "\n"),
                            ("parameter_values.json", json.dumps(values, indent=2) + "\n"),
                            ("README.md", readme)):
-        writer.atomic_write(bundle / filename, text.encode())
+        io.atomic_write(bundle / filename, text.encode())
     return bundle / "template.json"
 
 
@@ -258,7 +259,7 @@ def merge_chunks(out, chunks: list[str]) -> list[Path]:
                     source = out / CHUNKS_DIR / spec / mode / name
                     if not source.is_file():
                         raise FarmError(f"chunk {spec}, mode {mode}: {name} is missing; run that chunk again")
-                    writer.atomic_write(out / mode / name, source.read_bytes())
+                    io.atomic_write(out / mode / name, source.read_bytes())
                     written.append(out / mode / name)
         written.append(writer.write_stats(out, mode, header, frames))
     return written

@@ -4,8 +4,9 @@ with zoomed crops of the regions where the modes differ most; for a frame
 range, one sheet per frame and an animated GIF of them.
 
 Built from a bake's files (``OUT/<mode>/frame_NNNN.exr`` and
-``stats.json``), with no Blender: OpenImageIO reads the EXRs, draws the
-labels (its bundled DroidSans font) and writes the PNGs and the GIF. The
+``stats.json``), with no Blender: the sheet is assembled in scene-linear
+colour and written by ``ffmip.io`` (sRGB through OCIO); OpenImageIO draws
+the labels with its bundled DroidSans font. The
 paper's figures 7-15 are the model: the same view in every mode, crops that
 show the texels.
 
@@ -21,11 +22,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import OpenImageIO as oiio
 
-from .bake import BakeError, atomic_write, frame_name, linear_to_srgb, rmse
+from . import io, metrics
+from .bake import frame_name
+from .errors import BakeError
 
 LABEL_HEIGHT = 36  # pixels of the label band above each panel
 GAP = 4            # pixels between panels
+#: Scene-linear grey for pixels no footprint covered (about 0.25 in sRGB), so
+#: the mask's edge shows against black gaps.
+UNCOVERED = 0.05
 
 
 @dataclass(frozen=True)
@@ -38,28 +45,12 @@ class Crop:
     size: int
 
 
-def _oiio():
-    try:
-        import OpenImageIO as oiio
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise BakeError("contact sheets need OpenImageIO (pip install openimageio)") from e
-    return oiio
-
-
 def read_frame(bake_dir: Path, mode: str, frame: int) -> np.ndarray:
-    """A baked frame as float32 (H, W, 4), row 0 at the bottom."""
+    """A baked frame as float32 (H, W, 4), scene-linear, row 0 at the bottom."""
     path = Path(bake_dir) / mode / f"{frame_name(frame)}.exr"
     if not path.is_file():
         raise BakeError(f"no bake of mode {mode!r} for frame {frame}: {path} is missing")
-    oiio = _oiio()
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise BakeError(f"cannot read {path}: {oiio.geterror()}")
-    try:
-        pixels = np.asarray(inp.read_image(0, 0, 0, 4, "float"), np.float32)
-    finally:
-        inp.close()
-    return np.ascontiguousarray(pixels[::-1])
+    return io.read_texture(path)
 
 
 def read_stats(bake_dir: Path, mode: str) -> dict:
@@ -101,11 +92,10 @@ def difference_crops(images: list[np.ndarray], reference: np.ndarray, mask: np.n
     return crops
 
 
-def _display(image: np.ndarray) -> np.ndarray:
-    """Scene-linear RGBA (H, W, 4) -> display RGB (H, W, 3) in [0, 1] (sRGB
-    transfer), unmasked pixels grey so the mask's edge shows."""
-    rgb = linear_to_srgb(image[..., :3]).astype(np.float32)
-    rgb[image[..., 3] <= 0] = 0.25
+def _panel(image: np.ndarray) -> np.ndarray:
+    """A bake (H, W, 4) as the sheet's scene-linear RGB, uncovered pixels grey."""
+    rgb = image[..., :3].astype(np.float32)
+    rgb[image[..., 3] <= 0] = UNCOVERED
     return rgb
 
 
@@ -116,7 +106,7 @@ def _zoom(rgb: np.ndarray, crop: Crop, width: int) -> np.ndarray:
     return np.repeat(np.repeat(region, factor, 0), factor, 1)
 
 
-def _label(oiio, text_lines: list[str], width: int) -> np.ndarray:
+def _label(text_lines: list[str], width: int) -> np.ndarray:
     """A label band (LABEL_HEIGHT x width x 3), white text on black, row 0 at the bottom."""
     buf = oiio.ImageBuf(oiio.ImageSpec(width, LABEL_HEIGHT, 3, "float"))
     for k, line in enumerate(text_lines):
@@ -149,41 +139,6 @@ def _label_lines(d: dict) -> list[str]:
     return [head, f"{ms}   {err}"]
 
 
-def _write_png(oiio, path: Path, rgb_bottom_up: np.ndarray) -> None:
-    """An 8-bit RGB PNG of display values in [0, 1], row 0 at the bottom."""
-    h, w = rgb_bottom_up.shape[:2]
-    pixels = np.round(np.clip(rgb_bottom_up[::-1], 0, 1) * 255).astype(np.uint8)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    out = oiio.ImageOutput.create(str(tmp))
-    if out is None or not out.open(str(tmp), oiio.ImageSpec(w, h, 3, oiio.UINT8)):
-        raise BakeError(f"cannot write {path}: {oiio.geterror()}")
-    try:
-        out.write_image(np.ascontiguousarray(pixels))
-    finally:
-        out.close()
-    tmp.replace(path)
-
-
-def _write_gif(oiio, path: Path, frames: list[np.ndarray], fps: float) -> None:
-    """An animated GIF, one subimage per frame (display RGB, row 0 at the bottom)."""
-    h, w = frames[0].shape[:2]
-    spec = oiio.ImageSpec(w, h, 3, oiio.UINT8)
-    spec.attribute("FramesPerSecond", oiio.TypeDesc("rational"), [int(round(fps * 1000)), 1000])
-    spec.attribute("oiio:LoopCount", 0)
-    tmp = path.with_name(f".{path.name}.tmp.gif")
-    out = oiio.ImageOutput.create(str(tmp))
-    if out is None or not out.supports("multiimage") or not out.open(str(tmp), [spec] * len(frames)):
-        raise BakeError(f"cannot write the animation {path}: {oiio.geterror()}")
-    try:
-        for k, rgb in enumerate(frames):
-            if k and not out.open(str(tmp), spec, "AppendSubimage"):
-                raise BakeError(f"cannot write frame {k} of {path}: {out.geterror()}")
-            out.write_image(np.ascontiguousarray(np.round(np.clip(rgb[::-1], 0, 1) * 255).astype(np.uint8)))
-    finally:
-        out.close()
-    tmp.replace(path)
-
-
 def contact_sheet(bake_dir, out, *, modes=None, frames=None, reference: str = "reference", crops: int = 2,
                   crop_size: int = 24, fps: float = 8.0) -> dict:
     """Assembles the contact sheets of a bake.
@@ -201,7 +156,6 @@ def contact_sheet(bake_dir, out, *, modes=None, frames=None, reference: str = "r
 
     Returns what sheet.json holds: per frame, per mode, the numbers labelled.
     """
-    oiio = _oiio()
     bake_dir, out = Path(bake_dir), Path(out)
     if modes is None:
         modes = sorted(p.parent.name for p in bake_dir.glob("*/stats.json") if p.parent.name != reference)
@@ -228,28 +182,29 @@ def contact_sheet(bake_dir, out, *, modes=None, frames=None, reference: str = "r
         mask = ref[..., 3] > 0
         windows = difference_crops(list(images.values()), ref, mask, count=crops, size=crop_size)
         shown = {**images, reference: ref}
-        described = [_describe(m, stats[m], frame, None if m == reference else rmse(img, ref, mask))
+        described = [_describe(m, stats[m], frame, None if m == reference else metrics.rmse(img, ref, mask))
                      for m, img in shown.items()]
         summary["frames"].append({"frame": frame, "crops": [vars(c) for c in windows], "panels": described})
-        sheets.append(_sheet(oiio, shown, described, windows))
+        sheets.append(_sheet(shown, described, windows))
 
     out.mkdir(parents=True, exist_ok=True)
-    for frame, sheet in zip(frames, sheets):
-        _write_png(oiio, out / f"{frame_name(frame)}.png", sheet)
-    if len(sheets) > 1:
-        _write_gif(oiio, out / "sheet.gif", sheets, fps)
-    atomic_write(out / "sheet.json", (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode())
+    rgba = [np.concatenate([s, np.ones(s.shape[:2] + (1,), np.float32)], -1) for s in sheets]
+    for frame, sheet in zip(frames, rgba):
+        io.write_png(out / f"{frame_name(frame)}.png", sheet)
+    if len(rgba) > 1:
+        io.write_gif(out / "sheet.gif", rgba, fps)
+    io.atomic_write(out / "sheet.json", (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode())
     return summary
 
 
-def _sheet(oiio, shown: dict, described: list[dict], windows: list[Crop]) -> np.ndarray:
-    """One frame's sheet, display RGB, row 0 at the bottom: per mode a column
-    of label, image and crops, left to right."""
+def _sheet(shown: dict, described: list[dict], windows: list[Crop]) -> np.ndarray:
+    """One frame's sheet, scene-linear RGB, row 0 at the bottom: per mode a
+    column of label, image and crops, left to right."""
     h, w = next(iter(shown.values())).shape[:2]
     columns = []
     for (mode, img), d in zip(shown.items(), described):
-        rgb = _display(img)
-        parts = [_label(oiio, _label_lines(d), w), rgb]
+        rgb = _panel(img)
+        parts = [_label(_label_lines(d), w), rgb]
         parts += [_fit(_zoom(rgb, c, w), w) for c in windows]
         # Stack top to bottom in reading order; arrays are bottom-up, so reverse.
         columns.append(np.concatenate([_pad_below(p) for p in parts][::-1], 0))

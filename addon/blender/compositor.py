@@ -23,7 +23,8 @@ from pathlib import Path
 import bpy
 
 from .. import comparison
-from ..bake import BakeError, frame_name
+from ..bake import frame_name
+from ..errors import BakeError
 
 SCENE_NAME = "FFMIP Comparison"
 #: The custom property that marks an ID (or node) as created by ffmip.

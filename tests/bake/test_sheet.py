@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import ffmip
-from ffmip import bake, sheet, synthetic
+from ffmip import bake, io, sheet, synthetic
 
 from conftest import require
 
@@ -64,14 +64,14 @@ def test_sheet_shows_each_bake_with_its_numbers(tmp_path):
 
         png = _read_png(tmp_path / "sheet" / f"frame_{frame:04d}.png")
         h, w = mask.shape
-        # Each column's image sits right under its label band: the display
-        # (sRGB) values of the bake, masked-out pixels grey.
+        # Each column's image sits right under its label band: the bake in
+        # sRGB through OCIO, as io.write_png encodes it, uncovered pixels grey.
         top = png.shape[0] - sheet.LABEL_HEIGHT - sheet.GAP  # label, a gap, then the image
         for col, mode in enumerate(["ffm", "trilinear", "reference"]):
             x0 = col * (w + sheet.GAP)
             got = png[top - h : top, x0 : x0 + w]
-            rgb = images[mode, frame][..., :3]
-            want = np.where(mask[..., None], np.round(bake.linear_to_srgb(rgb) * 255), np.round(0.25 * 255))
+            rgb = np.where(mask[..., None], images[mode, frame][..., :3], np.float32(sheet.UNCOVERED))
+            want = np.round(np.clip(io.builtin_config().from_scene_linear(rgb, "sRGB"), 0, 1) * 255)
             np.testing.assert_array_equal(got, want.astype(np.uint8))
             label = png[top + sheet.GAP : top + sheet.GAP + sheet.LABEL_HEIGHT, x0 : x0 + w]
             assert (label > 128).sum() > 50  # text was drawn

@@ -12,7 +12,7 @@ bpy = require("bpy")
 oiio = require("OpenImageIO")
 
 from ffmip import comparison
-from ffmip.bake import BakeError
+from ffmip.errors import BakeError
 from ffmip.blender import bake, compositor
 
 MODES = ["trilinear", "ffm", "reference"]
