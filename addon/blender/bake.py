@@ -72,6 +72,132 @@ def parse_frames(spec, scene) -> list[int]:
     return list(range(a, b + 1, step))
 
 
+@dataclass
+class FrameView:
+    """One frame's footprints as :meth:`Bake.frame_footprints` hands them to
+    :meth:`Bake.filter_frame`: numpy arrays and plain values only, so a
+    worker thread can filter them while the main thread moves on.
+
+    frame; footprints: :class:`ffmip.blender.Footprints`; seconds: the time
+    the footprints took; header: stats.json's header for this frame (a copy)."""
+
+    frame: int
+    footprints: fpm.Footprints
+    seconds: float
+    header: dict
+
+
+class Bake:
+    """One bake in steps, shared by the blocking :func:`bake_scene` and the
+    add-on's modal Bake operator:
+
+    1. :meth:`prepare` reads the texture and builds the MIP map (bpy, main thread);
+    2. per frame, :meth:`frame_footprints` (bpy, main thread) and then, per
+       mode, :meth:`filter_frame` (no bpy: any thread, one at a time, in frame order);
+    3. :meth:`finish` puts the scene's frame back and returns the result
+       (bpy, main thread; also after an error or a cancel).
+
+    The arguments are :func:`bake_scene`'s; the cheap checks (modes, frames,
+    a texture given) run here, so a bad request fails before any work.
+    """
+
+    def __init__(self, scene, *, out, image=None, image_file=None, colorspace: str = "auto", modes="all",
+                 frames=None, camera=None, objects=None, uv_map=None, M: int = 16, snapping: str = "midpoint",
+                 wrap: str | None = None, threads: int = 0, timing: bool = True):
+        if image is None and image_file is None:
+            raise writer.BakeError("give the texture: image= (a bpy image or its name) or image_file= (a file)")
+        self.scene = scene
+        self.modes = writer.check_modes(modes)
+        self.frames = parse_frames(frames, scene)
+        self.out = Path(out)
+        self._source = dict(image=image, image_file=image_file, colorspace=colorspace, wrap=wrap)
+        self._view = dict(camera=camera, objects=objects, uv_map=uv_map)
+        self._filter = dict(M=M, snapping=snapping, threads=threads)
+        self.timing = timing
+        self.result = BakeResult(out=self.out, modes=self.modes, frames=self.frames,
+                                 stats={m: [] for m in self.modes})
+        self._image = None
+        self._mip = None
+        self._header = None
+        self._frame_before = None
+
+    @property
+    def steps(self) -> int:
+        """Steps in all: per frame, its footprints and each mode."""
+        return len(self.frames) * (len(self.modes) + 1)
+
+    def prepare(self) -> None:
+        """Reads the texture (from the scene's image or the file) and builds its MIP map, once."""
+        scene, src = self.scene, self._source
+        img = images.find_image(src["image"]) if src["image"] is not None else None
+        if src["image_file"] is not None:
+            texels = writer.read_texture(src["image_file"], src["colorspace"])
+            source = {"file": Path(src["image_file"]).name, "colorspace": src["colorspace"]}
+        else:
+            texels = images.image_texels(img)
+            source = {"image": img.name, "colorspace": img.colorspace_settings.name, "float": bool(img.is_float)}
+        wrap = src["wrap"]
+        if wrap is None:
+            if img is not None:
+                import bpy
+
+                names = fpm._target_names(scene, self._view["objects"], img)
+                wrap = images.image_wrap(img, [bpy.data.objects[n] for n in names])
+            else:
+                wrap = "repeat"
+        self._image = img
+        self._mip = api.MipMap(texels[..., :3], wrap=wrap)
+        source.update(width=int(texels.shape[1]), height=int(texels.shape[0]))
+        self._header = {
+            "ffmip": __version__,
+            "texture": source,
+            "options": {"M": self._filter["M"], "snapping": self._filter["snapping"], "wrap": wrap,
+                        "uv_map": self._view["uv_map"]},
+            "scene": scene.name,
+        }
+        self._frame_before = scene.frame_current
+
+    def frame_footprints(self, frame: int) -> FrameView:
+        """Sets the scene to ``frame`` and computes its footprints."""
+        if self._mip is None:
+            raise RuntimeError("Bake.prepare() must run before frame_footprints()")
+        scene, view = self.scene, self._view
+        if scene.frame_current != frame:
+            scene.frame_set(frame)
+        t0 = time.perf_counter()
+        fp = fpm.footprints(scene, camera=view["camera"], objects=view["objects"], uv_map=view["uv_map"],
+                            image=self._image if view["objects"] is None else None, threads=self._filter["threads"])
+        seconds = time.perf_counter() - t0
+        header = dict(self._header, camera=fp.camera, objects=list(fp.objects), size=[fp.shape[1], fp.shape[0]])
+        return FrameView(frame=frame, footprints=fp, seconds=seconds, header=header)
+
+    def filter_frame(self, view: FrameView, mode: str) -> list[Path]:
+        """Filters one frame with one mode and writes its EXR, PNG and the
+        mode's stats.json (atomically); returns the paths written. Touches no bpy data."""
+        fp, frame = view.footprints, view.frame
+        rgba, res, secs = writer.filter_view(self._mip, fp.quads, fp.mask, mode, **self._filter)
+        st = writer.view_stats(res, fp.mask, secs if self.timing else None, mode=mode, frame=frame)
+        st["clipped_pixels"] = int(fp.clipped.sum())
+        if self.timing:
+            st["timing"]["footprints_s"] = round(view.seconds, 6)
+        result = self.result
+        written = writer.write_frame(self.out, mode, frame, rgba)
+        result.stats[mode].append(st)
+        written.append(writer.write_stats(self.out, mode, view.header, result.stats[mode]))
+        result.files += written
+        result.last[mode] = rgba
+        result.mask = fp.mask
+        return written
+
+    def finish(self) -> BakeResult:
+        """Puts the scene back on the frame it was on; returns :attr:`result`
+        with the files written so far."""
+        if self._frame_before is not None and self.scene.frame_current != self._frame_before:
+            self.scene.frame_set(self._frame_before)
+        self.result.files = sorted(set(self.result.files))
+        return self.result
+
+
 def bake_scene(
     scene,
     *,
@@ -110,71 +236,25 @@ def bake_scene(
             identical bytes everywhere).
         progress: a progress bar on stderr.
     """
-    modes = writer.check_modes(modes)
-    frame_list = parse_frames(frames, scene)
-    out = Path(out)
-
-    # Texture, once.
-    if image is None and image_file is None:
-        raise writer.BakeError("give the texture: image= (a bpy image or its name) or image_file= (a file)")
-    img = images.find_image(image) if image is not None else None
-    if image_file is not None:
-        texels = writer.read_texture(image_file, colorspace)
-        source = {"file": Path(image_file).name, "colorspace": colorspace}
-    else:
-        texels = images.image_texels(img)
-        source = {"image": img.name, "colorspace": img.colorspace_settings.name, "float": bool(img.is_float)}
-    if wrap is None:
-        if img is not None:
-            import bpy
-
-            names = fpm._target_names(scene, objects, img)
-            wrap = images.image_wrap(img, [bpy.data.objects[n] for n in names])
-        else:
-            wrap = "repeat"
-    mip = api.MipMap(texels[..., :3], wrap=wrap)
-    source.update(width=int(texels.shape[1]), height=int(texels.shape[0]))
-
-    header = {
-        "ffmip": __version__,
-        "texture": source,
-        "options": {"M": M, "snapping": snapping, "wrap": wrap, "uv_map": uv_map},
-        "scene": scene.name,
-    }
-    result = BakeResult(out=out, modes=modes, frames=frame_list, stats={m: [] for m in modes})
-    bar = writer.Progress(len(frame_list) * (len(modes) + 1), enabled=progress)
-    frame_before = scene.frame_current
+    bake = Bake(scene, out=out, image=image, image_file=image_file, colorspace=colorspace, modes=modes,
+                frames=frames, camera=camera, objects=objects, uv_map=uv_map, M=M, snapping=snapping, wrap=wrap,
+                threads=threads, timing=timing)
+    bake.prepare()
+    bar = writer.Progress(bake.steps, enabled=progress)
     wm = _window_manager() if progress else None
     if wm is not None:
         wm.progress_begin(0, bar.total)  # Blender's own progress (the cursor), where there is a window
     try:
-        for frame in frame_list:
-            if scene.frame_current != frame:
-                scene.frame_set(frame)
-            t0 = time.perf_counter()
-            fp = fpm.footprints(scene, camera=camera, objects=objects, uv_map=uv_map, image=img if objects is None else None,
-                                threads=threads)
-            fp_seconds = time.perf_counter() - t0
+        for frame in bake.frames:
+            view = bake.frame_footprints(frame)
             bar.step(f"frame {frame}: footprints")
-            header.update(camera=fp.camera, objects=list(fp.objects), size=[fp.shape[1], fp.shape[0]])
-            result.mask = fp.mask
-            for mode in modes:
-                rgba, res, secs = writer.filter_view(mip, fp.quads, fp.mask, mode, M=M, snapping=snapping, threads=threads)
-                st = writer.view_stats(res, fp.mask, secs if timing else None, mode=mode, frame=frame)
-                st["clipped_pixels"] = int(fp.clipped.sum())
-                if timing:
-                    st["timing"]["footprints_s"] = round(fp_seconds, 6)
-                result.files += writer.write_frame(out, mode, frame, rgba)
-                result.stats[mode].append(st)
-                result.files.append(writer.write_stats(out, mode, header, result.stats[mode]))
-                result.last[mode] = rgba
+            for mode in bake.modes:
+                bake.filter_frame(view, mode)
                 bar.step(f"frame {frame}: {mode}")
                 if wm is not None:
                     wm.progress_update(bar.done)
     finally:
         if wm is not None:
             wm.progress_end()
-        if scene.frame_current != frame_before:
-            scene.frame_set(frame_before)
-    result.files = sorted(set(result.files))
-    return result
+        bake.finish()
+    return bake.result
