@@ -29,16 +29,3 @@ __all__ = [
     "worker_spin",
 ]
 
-
-def register() -> None:
-    """Blender extension entry point: registers the ``ffmip`` command line
-    (``blender -b scene.blend -c ffmip bake ...``). bpy is imported only here."""
-    from .blender import cli
-
-    cli.register()
-
-
-def unregister() -> None:
-    from .blender import cli
-
-    cli.unregister()

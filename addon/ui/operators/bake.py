@@ -1,0 +1,120 @@
+"""``ffmip.bake``: bakes the scene's ffmip settings.
+
+``execute`` (background, scripts, Python's ``bpy.ops.ffmip.bake()``) runs
+the whole bake and prints its progress; ``invoke`` (a click in the GUI)
+runs it as a modal operator whose timer drives a :class:`ffmip.ui.job.BakeJob`:
+footprints on the main thread, filtering and writing in a worker thread,
+progress in the panel and the status bar, Esc to cancel.
+"""
+
+from __future__ import annotations
+
+import bpy
+
+from ...bake import BakeError
+from ...blender import bake
+from ..job import BakeJob
+
+# Errors a user's settings or scene can cause: reported in one line, never a traceback.
+try:
+    from ...errors import Error as USER_ERRORS
+except ImportError:  # until branch api's ffmip.Error is merged: BakeError and FootprintError are ValueErrors
+    USER_ERRORS = ValueError
+
+TIMER_SECONDS = 0.1
+
+
+def _summary(result) -> str:
+    return f"{len(result.files)} files for {len(result.modes)} modes in {result.out}"
+
+
+class FFMIP_OT_bake(bpy.types.Operator):
+    """Filter the image over the camera view with each chosen mode and write the results"""
+
+    bl_idname = "ffmip.bake"
+    bl_label = "Bake"
+    # Changes no data in the .blend (it writes files and puts the frame back): no undo step.
+    bl_options = {"REGISTER"}
+
+    _job: BakeJob | None = None
+    _timer = None
+
+    @classmethod
+    def poll(cls, context):
+        progress = getattr(context.window_manager, "ffmip_progress", None)
+        if progress is not None and progress.running:
+            cls.poll_message_set("a bake is running")
+            return False
+        return context.scene is not None
+
+    def execute(self, context):
+        try:
+            result = bake.bake_scene(context.scene, **context.scene.ffmip.bake_kwargs(context), progress=True)
+        except USER_ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"ffmip: wrote {_summary(result)}")
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if bpy.app.background:  # no event loop: Blender calls execute anyway, this only says so
+            return self.execute(context)
+        try:
+            self._job = BakeJob(bake.Bake(context.scene, **context.scene.ffmip.bake_kwargs(context)))
+            self._job.start()
+        except USER_ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.ffmip_progress.running, wm.ffmip_progress.factor = True, 0.0
+        wm.ffmip_progress.text = self._job.status
+        self._timer = wm.event_timer_add(TIMER_SECONDS, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        job = self._job
+        if event.type == "ESC" and event.value == "PRESS":
+            job.cancel()
+            return {"RUNNING_MODAL"}
+        if event.type != "TIMER" or event.timer is not self._timer:
+            return {"PASS_THROUGH"}
+        try:
+            running = job.poll()
+        except USER_ERRORS as e:
+            self._end(context)
+            self.report({"ERROR"}, f"{e} (wrote {_summary(job.result)})")
+            return {"CANCELLED"}
+        except BaseException:
+            self._end(context)
+            raise
+        progress = context.window_manager.ffmip_progress
+        progress.factor, progress.text = job.progress, job.status
+        context.workspace.status_text_set(job.status + "   (Esc: cancel)")
+        _redraw(context)
+        if running:
+            return {"RUNNING_MODAL"}
+        self._end(context)
+        if job.cancelled:
+            self.report({"WARNING"}, f"ffmip: bake cancelled; wrote {_summary(job.result)}, whole files only")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"ffmip: wrote {_summary(job.result)}")
+        return {"FINISHED"}
+
+    def _end(self, context) -> None:
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.ffmip_progress.running = False
+        context.workspace.status_text_set(None)
+        _redraw(context)
+
+
+def _redraw(context) -> None:
+    """Redraws the editors that show the panel's progress bar."""
+    for window in context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type in ("PROPERTIES", "NODE_EDITOR"):
+                area.tag_redraw()
+
+
+classes = (FFMIP_OT_bake,)
