@@ -31,6 +31,10 @@ except ImportError:  # Until branch api's ffmip.FilterOptions is merged: the two
                    "(the nearest texel-grid corner; more accurate, larger tables)",
             "choices": api.SNAPPINGS})
 
+# A path property that may start with "//" (the .blend's folder) says so from 4.5 on
+# (5.x warns without it); 4.2's bpy.props knows no such option.
+BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
+
 # Fields the scene settings leave out: the mode is per bake output, threads a preference.
 NOT_SCENE_OPTIONS = ("mode", "threads")
 
@@ -105,7 +109,7 @@ class FFMIP_SceneSettings(bpy.types.PropertyGroup):
                                   description="Bake a range of frames; off: the current frame")
     frame_start: IntProperty(name="Start", default=1, description="First frame of the range")
     frame_end: IntProperty(name="End", default=250, description="Last frame of the range (inclusive)")
-    output_dir: StringProperty(name="Output folder", subtype="DIR_PATH", default="//ffmip/",
+    output_dir: StringProperty(name="Output folder", subtype="DIR_PATH", default="//ffmip/", options=BLEND_RELATIVE,
                                description="Where the bake goes (<folder>/<mode>/frame_NNNN.exr, .png, stats.json); "
                                            "// is the .blend's folder")
 

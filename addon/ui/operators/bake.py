@@ -57,8 +57,6 @@ class FFMIP_OT_bake(bpy.types.Operator):
         return {"FINISHED"}
 
     def invoke(self, context, event):
-        if bpy.app.background:  # no event loop: Blender calls execute anyway, this only says so
-            return self.execute(context)
         try:
             self._job = BakeJob(bake.Bake(context.scene, **context.scene.ffmip.bake_kwargs(context)))
             self._job.start()
