@@ -6,7 +6,6 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
-import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
@@ -91,7 +90,7 @@ def test_bake_operator_writes_what_bake_scene_writes(board, tmp_path, capsys):
     want = bake.bake_scene(board, **dict(board.ffmip.bake_kwargs(bpy.context), out=tmp_path / "direct"), progress=False)
     assert _images(got) == _images(_tree(tmp_path / "direct")) and len(want.files) == 6
     printed = capsys.readouterr()
-    assert "3/3 frame 1: ffm" in printed.err and "ffmip: wrote 6 files for 2 modes" in printed.out
+    assert "3/3 frame 1: ffm" in printed.err and "ffmip: wrote 6 files for 2 modes, 1 of 1 frames complete (1), in" in printed.out
 
 
 def test_bake_operator_reports_bad_input(board):
@@ -204,7 +203,7 @@ def test_modal_bake_runs_the_job_from_its_timer(board, tmp_path):
     mouse = SimpleNamespace(type="MOUSEMOVE", value="NOTHING", timer=None)
     op, ctx, results = _modal_bake(lambda timer: _ticks(timer, [mouse]))
     assert results[1] == {"PASS_THROUGH"} and results[-1] == {"FINISHED"}
-    assert op.reports == [({"INFO"}, f"ffmip: wrote 6 files for 2 modes in {tmp_path / 'out'}")]
+    assert op.reports == [({"INFO"}, f"ffmip: wrote 6 files for 2 modes, 1 of 1 frames complete (1), in {tmp_path / 'out'}")]
     wm = ctx.window_manager
     assert not wm.timers and not wm.ffmip_progress.running and wm.ffmip_progress.factor == 1
     assert ctx.status[-1] is None and ctx.status[-2].startswith("ffmip bake 3/3: frame 1: ffm done")
@@ -217,6 +216,7 @@ def test_modal_bake_esc_cancels(board, tmp_path):
     op, ctx, results = _modal_bake(lambda timer: _ticks(timer, [esc]))
     assert results[-1] == {"CANCELLED"} and op.reports[0][0] == {"WARNING"}
     assert "bake cancelled; wrote" in op.reports[0][1] and "whole files only" in op.reports[0][1]
+    assert " of 20 frames complete (" in op.reports[0][1]
     assert len(_tree(tmp_path / "out")) < 20 * 4 + 2 and not ctx.window_manager.timers
 
 
@@ -229,7 +229,7 @@ def test_modal_bake_reports_bad_input(board):
     board.ffmip.uv_map = "missing"  # footprints fail on the main thread, in poll()
     op, ctx, results = _modal_bake(_ticks)
     assert results[-1] == {"CANCELLED"} and op.reports[0][0] == {"ERROR"}
-    assert "has no UV map 'missing'" in op.reports[0][1] and "(wrote 0 files" in op.reports[0][1]
+    assert "has no UV map 'missing'" in op.reports[0][1] and "(wrote 0 files for 2 modes, 0 of 1 frames complete (none)" in op.reports[0][1]
     assert not ctx.window_manager.ffmip_progress.running and not ctx.window_manager.timers
 
 

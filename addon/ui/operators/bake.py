@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import bpy
 
-from ...bake import BakeError
 from ...blender import bake
 from ..job import BakeJob
 
@@ -25,7 +24,11 @@ TIMER_SECONDS = 0.1
 
 
 def _summary(result) -> str:
-    return f"{len(result.files)} files for {len(result.modes)} modes in {result.out}"
+    """What a bake wrote: files, modes, the frames every mode finished, the folder."""
+    frames = [f for f in result.frames if all(any(st["frame"] == f for st in result.stats[m]) for m in result.modes)]
+    shown = ", ".join(map(str, frames[:8])) + (", ..." if len(frames) > 8 else "")
+    return (f"{len(result.files)} files for {len(result.modes)} modes, "
+            f"{len(frames)} of {len(result.frames)} frames complete ({shown or 'none'}), in {result.out}")
 
 
 class FFMIP_OT_bake(bpy.types.Operator):
