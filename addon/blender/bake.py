@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import api
 from .. import bake as writer
-from .._version import __version__
+from ..options import FilterOptions, as_options
 from . import scene_footprints as fpm
 from . import images
 
@@ -97,27 +97,29 @@ class Bake:
     3. :meth:`finish` puts the scene's frame back and returns the result
        (bpy, main thread; also after an error or a cancel).
 
-    The arguments are :func:`bake_scene`'s; the cheap checks (modes, frames,
-    a texture given) run here, so a bad request fails before any work.
+    The arguments are :func:`bake_scene`'s; the cheap checks (options, modes,
+    frames, a texture given) run here, so a bad request fails before any work.
     """
 
     def __init__(self, scene, *, out, image=None, image_file=None, colorspace: str = "auto", modes="all",
-                 frames=None, camera=None, objects=None, uv_map=None, M: int = 16, snapping: str = "midpoint",
-                 wrap: str | None = None, threads: int = 0, timing: bool = True):
-        if image is None and image_file is None:
-            raise writer.BakeError("give the texture: image= (a bpy image or its name) or image_file= (a file)")
+                 frames=None, camera=None, objects=None, uv_map=None, options: FilterOptions | None = None,
+                 wrap: str | None = None, timing: bool = True, **fields):
+        self.options = as_options(options, **fields)
         self.scene = scene
         self.modes = writer.check_modes(modes)
         self.frames = parse_frames(frames, scene)
+        if image is None and image_file is None:
+            raise writer.BakeError("give the texture: image= (a bpy image or its name) or image_file= (a file)")
         self.out = Path(out)
         self._source = dict(image=image, image_file=image_file, colorspace=colorspace, wrap=wrap)
         self._view = dict(camera=camera, objects=objects, uv_map=uv_map)
-        self._filter = dict(M=M, snapping=snapping, threads=threads)
+        self._mode_options = {m: self.options.replace(mode=m) for m in self.modes}
         self.timing = timing
         self.result = BakeResult(out=self.out, modes=self.modes, frames=self.frames,
                                  stats={m: [] for m in self.modes})
         self._image = None
         self._mip = None
+        self._wrap = None
         self._header = None
         self._frame_before = None
 
@@ -141,20 +143,15 @@ class Bake:
             if img is not None:
                 import bpy
 
-                names = fpm._target_names(scene, self._view["objects"], img)
+                names = fpm.target_object_names(scene, self._view["objects"], img)
                 wrap = images.image_wrap(img, [bpy.data.objects[n] for n in names])
             else:
                 wrap = "repeat"
-        self._image = img
+        self._image, self._wrap = img, wrap
         self._mip = api.MipMap(texels[..., :3], wrap=wrap)
         source.update(width=int(texels.shape[1]), height=int(texels.shape[0]))
-        self._header = {
-            "ffmip": __version__,
-            "texture": source,
-            "options": {"M": self._filter["M"], "snapping": self._filter["snapping"], "wrap": wrap,
-                        "uv_map": self._view["uv_map"]},
-            "scene": scene.name,
-        }
+        # What every mode's stats.json says besides its frames and its options.
+        self._header = {"texture": source, "scene": scene.name}
         self._frame_before = scene.frame_current
 
     def frame_footprints(self, frame: int) -> FrameView:
@@ -166,7 +163,7 @@ class Bake:
             scene.frame_set(frame)
         t0 = time.perf_counter()
         fp = fpm.footprints(scene, camera=view["camera"], objects=view["objects"], uv_map=view["uv_map"],
-                            image=self._image if view["objects"] is None else None, threads=self._filter["threads"])
+                            image=self._image if view["objects"] is None else None, threads=self.options.threads)
         seconds = time.perf_counter() - t0
         header = dict(self._header, camera=fp.camera, objects=list(fp.objects), size=[fp.shape[1], fp.shape[0]])
         return FrameView(frame=frame, footprints=fp, seconds=seconds, header=header)
@@ -175,7 +172,8 @@ class Bake:
         """Filters one frame with one mode and writes its EXR, PNG and the
         mode's stats.json (atomically); returns the paths written. Touches no bpy data."""
         fp, frame = view.footprints, view.frame
-        rgba, res, secs = writer.filter_view(self._mip, fp.quads, fp.mask, mode, **self._filter)
+        options = self._mode_options[mode]
+        rgba, res, secs = writer.filter_view(self._mip, fp.quads, fp.mask, options)
         st = writer.view_stats(res, fp.mask, secs if self.timing else None, mode=mode, frame=frame)
         st["clipped_pixels"] = int(fp.clipped.sum())
         if self.timing:
@@ -183,7 +181,9 @@ class Bake:
         result = self.result
         written = writer.write_frame(self.out, mode, frame, rgba)
         result.stats[mode].append(st)
-        written.append(writer.write_stats(self.out, mode, view.header, result.stats[mode]))
+        # Each mode's stats.json records the options it ran with, so that the bake can be re-run from it.
+        header = writer.stats_header(options, wrap=self._wrap, uv_map=self._view["uv_map"], **view.header)
+        written.append(writer.write_stats(self.out, mode, header, result.stats[mode]))
         result.files += written
         result.last[mode] = rgba
         result.mask = fp.mask
@@ -210,12 +210,11 @@ def bake_scene(
     camera=None,
     objects=None,
     uv_map=None,
-    M: int = 16,
-    snapping: str = "midpoint",
+    options: FilterOptions | None = None,
     wrap: str | None = None,
-    threads: int = 0,
     timing: bool = True,
     progress: bool = True,
+    **fields,
 ) -> BakeResult:
     """Bakes the camera view of ``scene`` with each mode.
 
@@ -229,16 +228,21 @@ def bake_scene(
         modes: list or comma-separated names, or "all".
         frames: see :func:`parse_frames`; default the current frame.
         camera, objects, uv_map: as :func:`ffmip.blender.footprints`.
-        M, snapping: FFM options. wrap: "repeat", "clamp" or "black";
-            default from the Image Texture node's extension (else repeat).
-        threads: 0 = all cores (results do not depend on it).
+        options: the :class:`ffmip.FilterOptions` every mode runs with (its
+            ``mode`` replaced by each of ``modes``); default the defaults.
+            ``threads`` also bounds the rasteriser's threads (results do not
+            depend on it).
+        **fields: FilterOptions fields overriding ``options`` (``M=32``,
+            ``threads=2``, ...).
+        wrap: one of ``ffmip.WRAPS``; default from the Image Texture node's
+            extension (else repeat).
         timing: write wall times into stats.json (False: null, so reruns give
             identical bytes everywhere).
         progress: a progress bar on stderr.
     """
     bake = Bake(scene, out=out, image=image, image_file=image_file, colorspace=colorspace, modes=modes,
-                frames=frames, camera=camera, objects=objects, uv_map=uv_map, M=M, snapping=snapping, wrap=wrap,
-                threads=threads, timing=timing)
+                frames=frames, camera=camera, objects=objects, uv_map=uv_map, options=options, wrap=wrap,
+                timing=timing, **fields)
     bake.prepare()
     bar = writer.Progress(bake.steps, enabled=progress)
     wm = _window_manager() if progress else None

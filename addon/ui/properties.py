@@ -10,26 +10,14 @@ core has shows in the panel with the core's own default and doc.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from .. import api
-from ..bake import BakeError
+from ..errors import BakeError
+from ..options import FilterOptions
 from . import preferences
-
-try:
-    from ..options import FilterOptions
-except ImportError:  # Until branch api's ffmip.FilterOptions is merged: the two options bake_scene takes today.
-
-    @dataclass(frozen=True)
-    class FilterOptions:
-        M: int = field(default=16, metadata={"doc": "FFM texels per window", "choices": api.TABLE_M})
-        snapping: str = field(default="midpoint", metadata={
-            "doc": "FFM corner snapping: midpoint (the mid-point of the texel a corner lies in) or integer "
-                   "(the nearest texel-grid corner; more accurate, larger tables)",
-            "choices": api.SNAPPINGS})
 
 # A path property that may start with "//" (the .blend's folder) says so from 4.5 on
 # (5.x warns without it); 4.2's bpy.props knows no such option.

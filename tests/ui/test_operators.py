@@ -6,10 +6,13 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
+import json
+
 import pytest
 
 bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
+import ffmip
 from ffmip.blender import bake
 from ffmip.ui import properties
 from ffmip.ui.job import BakeJob
@@ -40,9 +43,9 @@ def board(ui, blank, tmp_path):
 def test_settings_give_the_bake_kwargs(board, tmp_path, blank):
     s, ctx = board.ffmip, bpy.context
     kw = s.bake_kwargs(ctx)
+    defaults = {k: v for k, v in ffmip.FilterOptions().to_dict().items() if k not in properties.NOT_SCENE_OPTIONS}
     assert kw == dict(out=str(tmp_path / "out"), image=bpy.data.images["checkerboard"], modes=["trilinear", "ffm"],
-                      frames=None, camera=None, objects=None, uv_map=None, wrap=None, threads=0, M=16,
-                      snapping="midpoint")
+                      frames=None, camera=None, objects=None, uv_map=None, wrap=None, threads=0, **defaults)
     other = blank.add_camera("Other", location=(0, 0, 1))
     group = bpy.data.collections.new("targets")
     board.collection.children.link(group)
@@ -76,7 +79,7 @@ def test_incomplete_settings_are_refused(board):
         before = {k: getattr(s, k) for k in change}
         for k, v in change.items():
             setattr(s, k, v)
-        with pytest.raises(bake.writer.BakeError, match=message):
+        with pytest.raises(ffmip.BakeError, match=message):
             s.bake_kwargs(ctx)
         for k, v in before.items():
             setattr(s, k, v)
@@ -91,6 +94,17 @@ def test_bake_operator_writes_what_bake_scene_writes(board, tmp_path, capsys):
     assert _images(got) == _images(_tree(tmp_path / "direct")) and len(want.files) == 6
     printed = capsys.readouterr()
     assert "3/3 frame 1: ffm" in printed.err and "ffmip: wrote 6 files for 2 modes, 1 of 1 frames complete (1), in" in printed.out
+
+
+def test_panel_options_reach_the_bake(board, tmp_path):
+    """Every filter option the panel sets is what the bake runs with and records."""
+    s = board.ffmip
+    s.M, s.snapping, s.isotropy_limit, s.midline_width, s.two_windows = "32", "integer", 3.5, 1.0, False
+    assert bpy.ops.ffmip.bake() == {"FINISHED"}
+    recorded = json.loads((tmp_path / "out" / "ffm" / "stats.json").read_text())["options"]
+    want = ffmip.FilterOptions(mode="ffm", M=32, snapping="integer", isotropy_limit=3.5, midline_width=1.0,
+                               two_windows=False)
+    assert recorded == want.to_dict()
 
 
 def test_bake_operator_reports_bad_input(board):

@@ -12,15 +12,13 @@ from __future__ import annotations
 import bpy
 
 from ...blender import bake
+from ...errors import Error
 from ..job import BakeJob
 
-# Errors a user's settings or scene can cause: reported in one line, never a traceback.
-try:
-    from ...errors import Error as USER_ERRORS
-except ImportError:  # until branch api's ffmip.Error is merged: BakeError and FootprintError are ValueErrors
-    USER_ERRORS = ValueError
-
 TIMER_SECONDS = 0.1
+
+# Every ffmip.Error (the settings or the scene are wrong) is reported in one
+# line and cancels; any other exception is a bug and keeps its traceback.
 
 
 def _summary(result) -> str:
@@ -53,7 +51,7 @@ class FFMIP_OT_bake(bpy.types.Operator):
     def execute(self, context):
         try:
             result = bake.bake_scene(context.scene, **context.scene.ffmip.bake_kwargs(context), progress=True)
-        except USER_ERRORS as e:
+        except Error as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         self.report({"INFO"}, f"ffmip: wrote {_summary(result)}")
@@ -63,7 +61,7 @@ class FFMIP_OT_bake(bpy.types.Operator):
         try:
             self._job = BakeJob(bake.Bake(context.scene, **context.scene.ffmip.bake_kwargs(context)))
             self._job.start()
-        except USER_ERRORS as e:
+        except Error as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         wm = context.window_manager
@@ -82,7 +80,7 @@ class FFMIP_OT_bake(bpy.types.Operator):
             return {"PASS_THROUGH"}
         try:
             running = job.poll()
-        except USER_ERRORS as e:
+        except Error as e:
             self._end(context)
             self.report({"ERROR"}, f"{e} (wrote {_summary(job.result)})")
             return {"CANCELLED"}
