@@ -187,8 +187,8 @@ class WindowManager:
 
 
 def _modal_bake(events):
-    """Runs FFMIP_OT_bake's invoke and then modal on each event that
-    ``events(timer)`` yields; returns (operator stand-in, context, results)."""
+    """Runs FFMIP_OT_bake's invoke, then modal on each of ``events`` until it
+    ends; returns (operator stand-in, context, results)."""
     wm, status = WindowManager(), []
     ctx = SimpleNamespace(scene=bpy.context.scene, preferences=bpy.context.preferences, window_manager=wm,
                           window=None, workspace=SimpleNamespace(status_text_set=status.append))
@@ -198,7 +198,8 @@ def _modal_bake(events):
     results = [FFMIP_OT_bake.invoke(op, ctx, None)]
     if results[0] == {"RUNNING_MODAL"}:
         assert wm.handlers == [op] and wm.ffmip_progress.running
-        for event in events(wm.timers[0]):
+        assert len(wm.timers) == 1
+        for event in events:
             results.append(FFMIP_OT_bake.modal(op, ctx, event))
             if results[-1] != {"RUNNING_MODAL"} and results[-1] != {"PASS_THROUGH"}:
                 break
@@ -207,15 +208,15 @@ def _modal_bake(events):
     return op, ctx, results
 
 
-def _ticks(timer, first=()):
+def _ticks(first=()):
     yield from first
     for _ in range(10000):
-        yield SimpleNamespace(type="TIMER", value="NOTHING", timer=timer)
+        yield SimpleNamespace(type="TIMER", value="NOTHING")
 
 
 def test_modal_bake_runs_the_job_from_its_timer(board, tmp_path):
-    mouse = SimpleNamespace(type="MOUSEMOVE", value="NOTHING", timer=None)
-    op, ctx, results = _modal_bake(lambda timer: _ticks(timer, [mouse]))
+    mouse = SimpleNamespace(type="MOUSEMOVE", value="NOTHING")
+    op, ctx, results = _modal_bake(_ticks([mouse]))
     assert results[1] == {"PASS_THROUGH"} and results[-1] == {"FINISHED"}
     assert op.reports == [({"INFO"}, f"ffmip: wrote 6 files for 2 modes, 1 of 1 frames complete (1), in {tmp_path / 'out'}")]
     wm = ctx.window_manager
@@ -226,8 +227,8 @@ def test_modal_bake_runs_the_job_from_its_timer(board, tmp_path):
 
 def test_modal_bake_esc_cancels(board, tmp_path):
     board.ffmip.use_frame_range, board.ffmip.frame_start, board.ffmip.frame_end = True, 1, 20
-    esc = SimpleNamespace(type="ESC", value="PRESS", timer=None)
-    op, ctx, results = _modal_bake(lambda timer: _ticks(timer, [esc]))
+    esc = SimpleNamespace(type="ESC", value="PRESS")
+    op, ctx, results = _modal_bake(_ticks([esc]))
     assert results[-1] == {"CANCELLED"} and op.reports[0][0] == {"WARNING"}
     assert "bake cancelled; wrote" in op.reports[0][1] and "whole files only" in op.reports[0][1]
     assert " of 20 frames complete (" in op.reports[0][1]
@@ -236,12 +237,12 @@ def test_modal_bake_esc_cancels(board, tmp_path):
 
 def test_modal_bake_reports_bad_input(board):
     board.ffmip.image = None
-    op, ctx, results = _modal_bake(lambda timer: ())
+    op, ctx, results = _modal_bake(())
     assert results == [{"CANCELLED"}] and op.reports == [({"ERROR"}, "choose the image to bake in the ffmip panel")]
     assert not ctx.window_manager.ffmip_progress.running
     board.ffmip.image = bpy.data.images["checkerboard"]
     board.ffmip.uv_map = "missing"  # footprints fail on the main thread, in poll()
-    op, ctx, results = _modal_bake(_ticks)
+    op, ctx, results = _modal_bake(_ticks())
     assert results[-1] == {"CANCELLED"} and op.reports[0][0] == {"ERROR"}
     assert "has no UV map 'missing'" in op.reports[0][1] and "(wrote 0 files for 2 modes, 0 of 1 frames complete (none)" in op.reports[0][1]
     assert not ctx.window_manager.ffmip_progress.running and not ctx.window_manager.timers

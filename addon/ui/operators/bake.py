@@ -37,7 +37,7 @@ class FFMIP_OT_bake(bpy.types.Operator):
     # Changes no data in the .blend (it writes files and puts the frame back): no undo step.
     bl_options = {"REGISTER"}
 
-    _job: BakeJob | None = None
+    _job = None  # the running BakeJob (set by invoke)
     _timer = None
 
     @classmethod
@@ -76,7 +76,7 @@ class FFMIP_OT_bake(bpy.types.Operator):
         if event.type == "ESC" and event.value == "PRESS":
             job.cancel()
             return {"RUNNING_MODAL"}
-        if event.type != "TIMER" or event.timer is not self._timer:
+        if event.type != "TIMER":  # any timer's tick (Event does not say whose): polling is cheap when idle
             return {"PASS_THROUGH"}
         try:
             running = job.poll()
