@@ -16,14 +16,24 @@ import importlib
 _registered: tuple = ()
 
 
+def _operator_modules() -> list:
+    from . import operators
+
+    return [importlib.import_module(f".operators.{name}", __name__) for name in operators.MODULES]
+
+
 def _classes() -> tuple:
     """Every class to register, in order: property groups before what
     points to them, parent panels before their sub-panels."""
-    from . import interface, operators, preferences, properties
+    from . import interface, preferences, properties
 
-    ops = tuple(cls for name in operators.MODULES
-                for cls in importlib.import_module(f".operators.{name}", __name__).classes)
+    ops = tuple(cls for module in _operator_modules() for cls in module.classes)
     return properties.classes + preferences.classes + ops + interface.classes
+
+
+def _handlers() -> list:
+    """The (bpy.app.handlers list, function) pairs of the operator modules that have ``handlers``."""
+    return [pair for module in _operator_modules() for pair in getattr(module, "handlers", ())]
 
 
 def register(extension_package: str | None = None) -> None:
@@ -57,14 +67,16 @@ def register(extension_package: str | None = None) -> None:
             bpy.utils.unregister_class(cls)
         raise
     _registered = classes
+    for handler_list, function in _handlers():
+        handler_list.append(function)
     cli.register()
     if extension_package is not None:
         preferences.apply_cache_directory(bpy.context)
 
 
 def unregister() -> None:
-    """Removes everything :func:`register` added. The scene settings stay
-    stored in each scene (``scene["ffmip"]``) and come back on the next register."""
+    """Removes everything :func:`register` added. The scene settings' values
+    stay stored in each scene (and its .blend) and come back on the next register."""
     global _registered
     import bpy
 
@@ -72,6 +84,9 @@ def unregister() -> None:
     from . import properties
 
     cli.unregister()
+    for handler_list, function in _handlers():
+        if function in handler_list:
+            handler_list.remove(function)
     properties.detach()
     for cls in reversed(_registered):
         bpy.utils.unregister_class(cls)

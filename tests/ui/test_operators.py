@@ -248,6 +248,24 @@ def test_modal_bake_reports_bad_input(board):
     assert not ctx.window_manager.ffmip_progress.running and not ctx.window_manager.timers
 
 
+def test_opening_a_file_ends_a_modal_bake(board, tmp_path):
+    """A file load drops modal operators: the load_pre handler cancels the
+    bake, lets its worker finish the step under way, and clears the progress."""
+    from ffmip.ui.operators import bake as bake_operator
+
+    saved = tmp_path / "other.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(saved), copy=True)
+    board.ffmip.use_frame_range, board.ffmip.frame_start, board.ffmip.frame_end = True, 1, 20
+    op, ctx, results = _modal_bake([SimpleNamespace(type="TIMER", value="NOTHING")])
+    assert results[-1] == {"RUNNING_MODAL"}
+    job = bake_operator._running[0]
+    bpy.context.window_manager.ffmip_progress.running = True  # as invoke sets it on the real window manager
+    bpy.ops.wm.open_mainfile(filepath=str(saved))
+    assert not bake_operator._running and not job.running and job.cancelled and job.result is not None
+    assert not bpy.context.window_manager.ffmip_progress.running
+    assert len(job.result.files) < 20 * 4 + 2
+
+
 def test_open_output_folder(board, tmp_path, monkeypatch):
     opened = []
     monkeypatch.setattr(open_output_folder, "open_folder", opened.append)

@@ -7,6 +7,7 @@ bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 import ffmip.ui
 from ffmip.blender import cli
 from ffmip.ui import interface, operators
+from ffmip.ui.operators.bake import end_bake_on_load
 
 
 def _ours():
@@ -36,6 +37,7 @@ def test_register_unregister_leaves_nothing(blank):
         assert types == want
         assert props == {"Scene.ffmip", "WindowManager.ffmip_progress"}
         assert ops == {"bake", "open_output_folder"}
+        assert end_bake_on_load in bpy.app.handlers.load_pre
         if hasattr(bpy.utils, "register_cli_command"):
             assert cli._handle is not None
         with pytest.raises(RuntimeError, match="already registered"):
@@ -43,7 +45,7 @@ def test_register_unregister_leaves_nothing(blank):
     finally:
         ffmip.ui.unregister()
     assert _ours() == (set(), set(), set())
-    assert cli._handle is None
+    assert cli._handle is None and end_bake_on_load not in bpy.app.handlers.load_pre
     # Disable, then enable again.
     ffmip.ui.register()
     assert _ours()[2] == {"bake", "open_output_folder"}

@@ -1,5 +1,7 @@
-"""The add-on's operators, one per module; each module exports ``classes``.
-``ffmip.ui.register()`` registers the classes of every module in MODULES, in order."""
+"""The add-on's operators, one per module; each module exports ``classes``
+and may export ``handlers``, (``bpy.app.handlers`` list, function) pairs.
+``ffmip.ui.register()`` registers the classes and handlers of every module
+in MODULES, in order."""
 
 MODULES = (
     "bake",

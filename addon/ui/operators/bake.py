@@ -17,6 +17,9 @@ from ..job import BakeJob
 
 TIMER_SECONDS = 0.1
 
+# The BakeJob a modal bake is running, if any (one at a time: see poll()).
+_running: list = []
+
 # Every ffmip.Error (the settings or the scene are wrong) is reported in one
 # line and cancels; any other exception is a bug and keeps its traceback.
 
@@ -69,6 +72,7 @@ class FFMIP_OT_bake(bpy.types.Operator):
         wm.ffmip_progress.text = self._job.status
         self._timer = wm.event_timer_add(TIMER_SECONDS, window=context.window)
         wm.modal_handler_add(self)
+        _running.append(self._job)
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
@@ -101,6 +105,7 @@ class FFMIP_OT_bake(bpy.types.Operator):
         return {"FINISHED"}
 
     def _end(self, context) -> None:
+        _running.clear()
         wm = context.window_manager
         wm.event_timer_remove(self._timer)
         wm.ffmip_progress.running = False
@@ -116,4 +121,23 @@ def _redraw(context) -> None:
                 area.tag_redraw()
 
 
+@bpy.app.handlers.persistent
+def end_bake_on_load(*_args) -> None:
+    """Opening another file ends modal operators without a word: cancel the
+    running bake there (its finished files stay) and clear its progress, so
+    the next file can bake."""
+    for job in _running:
+        job.cancel()
+        try:
+            job.wait()
+        except Error:
+            pass  # abandoned with its file; what it wrote is whole
+    _running.clear()
+    progress = getattr(bpy.context.window_manager, "ffmip_progress", None)
+    if progress is not None:
+        progress.running = False
+
+
 classes = (FFMIP_OT_bake,)
+# (handler list, function) pairs ffmip.ui.register() appends and unregister() removes.
+handlers = ((bpy.app.handlers.load_pre, end_bake_on_load),)
