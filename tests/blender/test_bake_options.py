@@ -9,8 +9,9 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import require
 
-bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
+bpy = require("bpy")
 
 import ffmip
 from ffmip.blender import bake, cli, images

@@ -10,9 +10,10 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import require
 
-bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
-oiio = pytest.importorskip("OpenImageIO")
+bpy = require("bpy")
+oiio = require("OpenImageIO")
 
 from ffmip import bake as writer
 from ffmip.blender import bake, footprint_node, materials

@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from conftest import require
 
-bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
+bpy = require("bpy")
 
 from ffmip import bake as writer
 from ffmip import io

@@ -1,3 +1,12 @@
-"""One operator module per file; ``ffmip.ui`` registers each listed module's ``classes``."""
+"""The add-on's operators, one per module; each module exports ``classes``
+and may export ``handlers``, (``bpy.app.handlers`` list, function) pairs.
+``ffmip.ui.register()`` registers the classes and handlers of every module
+in MODULES, in order."""
 
-MODULES = ("apply_to_materials",)
+MODULES = (
+    "bake",
+    "open_output_folder",
+    "apply_to_materials",
+    "compare_in_compositor",
+    "render_comparison_sheet",
+)

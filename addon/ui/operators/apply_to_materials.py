@@ -51,8 +51,7 @@ class FFMIP_OT_apply_to_materials(bpy.types.Operator):
 
     def execute(self, context):
         from ...blender import materials
-        from ...blender.scene_footprints import FootprintError
-        from ...bake import BakeError
+        from ...errors import Error
 
         scene = context.scene
         image = self.image or _name(_setting(context, "image"))
@@ -69,7 +68,7 @@ class FFMIP_OT_apply_to_materials(bpy.types.Operator):
                 lookup=self.lookup,
                 show=self.show or None,
             )
-        except (BakeError, FootprintError) as e:
+        except Error as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         for note in done.notes:
