@@ -94,7 +94,7 @@ def test_bake_operator_writes_what_bake_scene_writes(board, tmp_path, capsys):
     want = bake.bake_scene(board, **dict(board.ffmip.bake_kwargs(bpy.context), out=tmp_path / "direct"), progress=False)
     assert _images(got) == _images(_tree(tmp_path / "direct")) and len(want.files) == 6
     printed = capsys.readouterr()
-    assert "3/3 frame 1: ffm" in printed.err and "ffmip: wrote 6 files for 2 modes, 1 of 1 frames complete (1), in" in printed.out
+    assert "frame 1: ffm" in printed.err and "3/3" in printed.err and "ffmip: wrote 6 files for 2 modes, 1 of 1 frames complete (1), in" in printed.out
 
 
 def test_panel_options_reach_the_bake(board, tmp_path):

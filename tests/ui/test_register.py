@@ -63,7 +63,7 @@ def test_classes_in_order():
         classes = importlib.import_module(f"ffmip.ui.operators.{module}").classes
         assert classes and all(c.__name__ in names for c in classes)
     children = [c for c in interface.classes if getattr(c, "bl_parent_id", "")]
-    assert len(children) == 2
+    assert len(children) == 4  # Advanced and Results under each of the two panels
     for child in children:
         assert names.index(child.bl_parent_id) < names.index(child.__name__)
 
