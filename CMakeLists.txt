@@ -33,8 +33,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCH
   target_compile_options(_native PRIVATE -march=x86-64-v2)
 endif()
 
-# The bpy-free package ffmip is the addon/ folder's Python files plus _native.
+# The bpy-free package ffmip is the addon/ folder's Python files plus _native;
+# the Blender extension's stub and manifest are staged by tools/package.py.
 install(TARGETS _native DESTINATION ffmip)
 install(DIRECTORY addon/ DESTINATION ffmip
   FILES_MATCHING PATTERN "*.py" PATTERN "*.toml"
-  PATTERN "native" EXCLUDE PATTERN "__pycache__" EXCLUDE)
+  PATTERN "native" EXCLUDE PATTERN "__pycache__" EXCLUDE
+  PATTERN "extension" EXCLUDE PATTERN "blender_manifest.toml" EXCLUDE)
