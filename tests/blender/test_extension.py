@@ -1,15 +1,21 @@
-"""The extension zip (``./run package``): its manifest and contents.
+"""The extension zip (``./run package``): its manifest and contents, and an
+install through Blender's own extension system in bpy 4.2, 4.5 and 5.3.
 
 The zip is the one ``$FFMIP_EXTENSION_ZIP`` names: ``./run test`` builds it
 once with ``./run package`` (tools/package.py) and sets it for both pytest
-runs; without it the zip's tests skip.
+runs; without it the zip's tests skip. Each install runs
+``extension_probe.py`` in a bpy interpreter where ffmip is not pip-installed
+(``$FFMIP_BPY42_PYTHON``, ``$FFMIP_BPY45_PYTHON``, ``$FFMIP_BPY53_PYTHON``,
+set by ``./run test``), so ``import ffmip`` can only find the extension's copy.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import json
 import os
 import re
+import subprocess
 import tomllib
 import zipfile
 from pathlib import Path
@@ -17,6 +23,9 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
+PROBE = Path(__file__).with_name("extension_probe.py")
+BLENDERS = {"4.2": ("FFMIP_BPY42_PYTHON", "3.11"), "4.5": ("FFMIP_BPY45_PYTHON", "3.11"),
+            "5.3": ("FFMIP_BPY53_PYTHON", "3.13")}
 
 
 def _package_tool():
@@ -78,3 +87,44 @@ def test_zip_holds_the_stub_the_manifest_and_a_wheel_per_python(extension_zip):
     required = {_package_tool().normalized_name(d) for d in _package_tool().runtime_requirements()}
     bundled = {_package_tool().normalized_name(w.removeprefix("./wheels/")) for w in wheels}
     assert required <= bundled
+
+
+def _probe(python: str, zip_path: Path, tmp_path: Path) -> tuple[dict, str]:
+    env = dict(os.environ, FFMIP_CACHE_DIR=str(tmp_path / "cache"))
+    env.pop("PYTHONPATH", None)
+    proc = subprocess.run([python, str(PROBE), str(zip_path), str(tmp_path / "user"), str(tmp_path / "bake")],
+                          capture_output=True, text=True, timeout=900, env=env, cwd=tmp_path)
+    output = proc.stdout + proc.stderr
+    assert proc.returncode == 0, output[-6000:]
+    (line,) = [ln for ln in proc.stdout.splitlines() if ln.startswith("PROBE ")]
+    return json.loads(line.removeprefix("PROBE ")), output
+
+
+@pytest.mark.parametrize("blender", sorted(BLENDERS))
+def test_extension_installs_bakes_and_uninstalls(blender, extension_zip, tmp_path, record_property):
+    variable, python_version = BLENDERS[blender]
+    python = os.environ.get(variable)
+    if not python:
+        pytest.skip(f"{variable} is not set: ./run test sets it to a bpy {blender} venv without ffmip")
+    facts, output = _probe(python, extension_zip, tmp_path)
+    record_property("install_s", facts["install_s"])
+    assert facts["blender"].startswith(blender + ".") and facts["python"].startswith(python_version + ".")
+
+    local = (tmp_path / "user" / "extensions" / ".local").resolve()
+    assert Path(facts["ffmip_file"]).resolve().is_relative_to(local), facts["ffmip_file"]
+    assert facts["enabled"] and facts["ffmip_version"] == _package_tool().package_version()
+
+    assert facts["bake_result"] == ["FINISHED"]
+    modes = sorted(p.name for p in (tmp_path / "bake").iterdir())
+    assert modes == ["ffm", "trilinear"]
+    for mode in modes:
+        written = sorted(p.name for p in (tmp_path / "bake" / mode).iterdir())
+        assert written == ["frame_0001.exr", "frame_0001.png", "stats.json"], (mode, written)
+        stats = json.loads((tmp_path / "bake" / mode / "stats.json").read_text())
+        assert stats["frames"][0]["pixels_filtered"] > 0, stats["frames"][0]
+
+    assert facts["registered_before"] == [] and facts["registered_after"] == []
+    assert {"Scene.ffmip", "WindowManager.ffmip_progress", "FFMIP_OT_bake"} <= set(facts["registered_enabled"])
+    assert not facts["enabled_after_disable"] and not facts["installed_after_uninstall"]
+    # probe_cli_command ran once while enabled (a duplicate) and once after uninstalling (none).
+    assert output.count('registered duplicate command "ffmip"') == 1, output[-3000:]
