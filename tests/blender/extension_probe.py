@@ -1,22 +1,24 @@
 """Installs the extension zip into a bare bpy module and reports what happened
 (run by test_extension.py in a subprocess, one per Blender version).
 
-Usage: python extension_probe.py ZIP USER_RESOURCES OUT
+Usage: python extension_probe.py ZIP USER_RESOURCES OUT [DISTRIBUTION ...]
 
 Sets BLENDER_USER_RESOURCES to USER_RESOURCES before ``import bpy``, installs
 and enables ZIP through Blender's extension install, bakes a small scene into
 OUT through the operator ``ffmip.bake``, disables and uninstalls it, and prints one line
-``PROBE {json}`` with the facts the test checks. It asserts nothing itself, so
+``PROBE {json}`` with the facts the test checks, among them where each
+DISTRIBUTION (the runtime dependencies the zip bundles) was installed. It asserts nothing itself, so
 the test can say which fact is wrong.
 """
 
+import importlib.metadata
 import json
 import math
 import os
 import sys
 import time
 
-zip_path, user_resources, out = sys.argv[1:4]
+zip_path, user_resources, out, *distributions = sys.argv[1:]
 os.environ["BLENDER_USER_RESOURCES"] = user_resources
 
 import bpy  # noqa: E402 - after BLENDER_USER_RESOURCES: bpy reads it on import
@@ -52,6 +54,7 @@ facts["enabled"] = MODULE in bpy.context.preferences.addons
 import ffmip  # noqa: E402 - from the extension's site-packages, or the test fails
 
 facts["ffmip_file"] = ffmip.__file__
+facts["distributions"] = {name: str(importlib.metadata.distribution(name).locate_file("")) for name in distributions}
 facts["ffmip_version"] = ffmip.__version__
 facts["registered_enabled"] = ours_registered()
 probe_cli_command()

@@ -28,11 +28,14 @@ BLENDERS = {"4.2": ("FFMIP_BPY42_PYTHON", "3.11"), "4.5": ("FFMIP_BPY45_PYTHON",
             "5.3": ("FFMIP_BPY53_PYTHON", "3.13")}
 
 
-def _package_tool():
+def _load_package_tool():
     spec = importlib.util.spec_from_file_location("ffmip_package_tool", REPO / "tools" / "package.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+tool = _load_package_tool()  # tools/package.py, the build (standard library only)
 
 
 @pytest.fixture(scope="session")
@@ -46,12 +49,10 @@ def extension_zip() -> Path:
 
 
 def test_manifest_version_is_the_package_version():
-    tool = _package_tool()
     assert tool.read_manifest()["version"] == tool.package_version()
 
 
 def test_build_refuses_a_manifest_with_another_version(tmp_path, monkeypatch):
-    tool = _package_tool()
     manifest = tmp_path / "blender_manifest.toml"
     manifest.write_text(tool.MANIFEST.read_text().replace(f'version = "{tool.package_version()}"', 'version = "9.9.9"'))
     monkeypatch.setattr(tool, "MANIFEST", manifest)
@@ -60,7 +61,6 @@ def test_build_refuses_a_manifest_with_another_version(tmp_path, monkeypatch):
 
 
 def test_runtime_requirements_leave_out_what_blender_bundles():
-    tool = _package_tool()
     with open(REPO / "pyproject.toml", "rb") as f:
         listed = tomllib.load(f)["project"]["dependencies"]
     kept = tool.runtime_requirements()
@@ -76,7 +76,7 @@ def test_zip_holds_the_stub_the_manifest_and_a_wheel_per_python(extension_zip):
         manifest = tomllib.loads(z.read("blender_manifest.toml").decode())
         stub = z.read("__init__.py")
     assert stub == (REPO / "addon" / "extension" / "__init__.py").read_bytes()
-    assert manifest["id"] == "ffmip" and manifest["version"] == _package_tool().package_version()
+    assert manifest["id"] == "ffmip" and manifest["version"] == tool.package_version()
     assert manifest["blender_version_min"] == "4.2.0"
     wheels = manifest["wheels"]
     assert sorted(w.removeprefix("./") for w in wheels) == sorted(n for n in names if n.startswith("wheels/"))
@@ -84,15 +84,17 @@ def test_zip_holds_the_stub_the_manifest_and_a_wheel_per_python(extension_zip):
     assert [re.search(r"-(cp3\d+)-\1-", w).group(1) for w in ours] == ["cp311", "cp313"]
     assert all(re.search(r"-manylinux_2_\d+_x86_64\.whl$", w) for w in ours), ours
     assert not [w for w in wheels if w.startswith("./wheels/numpy-")]
-    required = {_package_tool().normalized_name(d) for d in _package_tool().runtime_requirements()}
-    bundled = {_package_tool().normalized_name(w.removeprefix("./wheels/")) for w in wheels}
+    required = {tool.normalized_name(d) for d in tool.runtime_requirements()}
+    bundled = {tool.normalized_name(w.removeprefix("./wheels/").split("-")[0]) for w in wheels}
     assert required <= bundled
 
 
 def _probe(python: str, zip_path: Path, tmp_path: Path) -> tuple[dict, str]:
     env = dict(os.environ, FFMIP_CACHE_DIR=str(tmp_path / "cache"))
     env.pop("PYTHONPATH", None)
-    proc = subprocess.run([python, str(PROBE), str(zip_path), str(tmp_path / "user"), str(tmp_path / "bake")],
+    distributions = [tool.normalized_name(d) for d in tool.runtime_requirements()]
+    proc = subprocess.run([python, str(PROBE), str(zip_path), str(tmp_path / "user"), str(tmp_path / "bake"),
+                           *distributions],
                           capture_output=True, text=True, timeout=900, env=env, cwd=tmp_path)
     output = proc.stdout + proc.stderr
     assert proc.returncode == 0, output[-6000:]
@@ -112,7 +114,9 @@ def test_extension_installs_bakes_and_uninstalls(blender, extension_zip, tmp_pat
 
     local = (tmp_path / "user" / "extensions" / ".local").resolve()
     assert Path(facts["ffmip_file"]).resolve().is_relative_to(local), facts["ffmip_file"]
-    assert facts["enabled"] and facts["ffmip_version"] == _package_tool().package_version()
+    assert facts["enabled"] and facts["ffmip_version"] == tool.package_version()
+    for name, where in facts["distributions"].items():
+        assert Path(where).resolve().is_relative_to(local), (name, where)
 
     assert facts["bake_result"] == ["FINISHED"]
     modes = sorted(p.name for p in (tmp_path / "bake").iterdir())
