@@ -79,6 +79,9 @@ settings.output_dir = out
 t0 = time.perf_counter()
 facts["bake_result"] = sorted(bpy.ops.ffmip.bake())
 facts["bake_s"] = time.perf_counter() - t0
+cache = bpy.utils.extension_path_user(MODULE, path="cache")
+facts["cache_dir"] = cache
+facts["cache_files"] = sorted(os.listdir(cache)) if os.path.isdir(cache) else []
 
 addon_utils.disable(MODULE, default_set=True)
 facts["enabled_after_disable"] = MODULE in bpy.context.preferences.addons

@@ -127,6 +127,10 @@ def test_extension_installs_bakes_and_uninstalls(blender, extension_zip, tmp_pat
         stats = json.loads((tmp_path / "bake" / mode / "stats.json").read_text())
         assert stats["frames"][0]["pixels_filtered"] > 0, stats["frames"][0]
 
+    # ffm's weighting tables are cached in the extension's own user folder.
+    assert Path(facts["cache_dir"]).resolve().is_relative_to((tmp_path / "user" / "extensions" / ".user").resolve())
+    assert [f for f in facts["cache_files"] if f.endswith(".table")], facts["cache_files"]
+
     assert facts["registered_before"] == [] and facts["registered_after"] == []
     assert {"Scene.ffmip", "WindowManager.ffmip_progress", "FFMIP_OT_bake"} <= set(facts["registered_enabled"])
     assert not facts["enabled_after_disable"] and not facts["installed_after_uninstall"]
