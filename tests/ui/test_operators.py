@@ -6,10 +6,13 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
+import json
+
 import pytest
 
 bpy = pytest.importorskip("bpy", reason="needs the bpy module: pip install bpy")
 
+import ffmip
 from ffmip.blender import bake
 from ffmip.ui import properties
 from ffmip.ui.job import BakeJob
@@ -40,9 +43,9 @@ def board(ui, blank, tmp_path):
 def test_settings_give_the_bake_kwargs(board, tmp_path, blank):
     s, ctx = board.ffmip, bpy.context
     kw = s.bake_kwargs(ctx)
+    defaults = {k: v for k, v in ffmip.FilterOptions().to_dict().items() if k not in properties.NOT_SCENE_OPTIONS}
     assert kw == dict(out=str(tmp_path / "out"), image=bpy.data.images["checkerboard"], modes=["trilinear", "ffm"],
-                      frames=None, camera=None, objects=None, uv_map=None, wrap=None, threads=0, M=16,
-                      snapping="midpoint")
+                      frames=None, camera=None, objects=None, uv_map=None, wrap=None, threads=0, **defaults)
     other = blank.add_camera("Other", location=(0, 0, 1))
     group = bpy.data.collections.new("targets")
     board.collection.children.link(group)
@@ -76,7 +79,7 @@ def test_incomplete_settings_are_refused(board):
         before = {k: getattr(s, k) for k in change}
         for k, v in change.items():
             setattr(s, k, v)
-        with pytest.raises(bake.writer.BakeError, match=message):
+        with pytest.raises(ffmip.BakeError, match=message):
             s.bake_kwargs(ctx)
         for k, v in before.items():
             setattr(s, k, v)
@@ -91,6 +94,17 @@ def test_bake_operator_writes_what_bake_scene_writes(board, tmp_path, capsys):
     assert _images(got) == _images(_tree(tmp_path / "direct")) and len(want.files) == 6
     printed = capsys.readouterr()
     assert "3/3 frame 1: ffm" in printed.err and "ffmip: wrote 6 files for 2 modes, 1 of 1 frames complete (1), in" in printed.out
+
+
+def test_panel_options_reach_the_bake(board, tmp_path):
+    """Every filter option the panel sets is what the bake runs with and records."""
+    s = board.ffmip
+    s.M, s.snapping, s.isotropy_limit, s.midline_width, s.two_windows = "32", "integer", 3.5, 1.0, False
+    assert bpy.ops.ffmip.bake() == {"FINISHED"}
+    recorded = json.loads((tmp_path / "out" / "ffm" / "stats.json").read_text())["options"]
+    want = ffmip.FilterOptions(mode="ffm", M=32, snapping="integer", isotropy_limit=3.5, midline_width=1.0,
+                               two_windows=False)
+    assert recorded == want.to_dict()
 
 
 def test_bake_operator_reports_bad_input(board):
@@ -173,8 +187,8 @@ class WindowManager:
 
 
 def _modal_bake(events):
-    """Runs FFMIP_OT_bake's invoke and then modal on each event that
-    ``events(timer)`` yields; returns (operator stand-in, context, results)."""
+    """Runs FFMIP_OT_bake's invoke, then modal on each of ``events`` until it
+    ends; returns (operator stand-in, context, results)."""
     wm, status = WindowManager(), []
     ctx = SimpleNamespace(scene=bpy.context.scene, preferences=bpy.context.preferences, window_manager=wm,
                           window=None, workspace=SimpleNamespace(status_text_set=status.append))
@@ -184,7 +198,8 @@ def _modal_bake(events):
     results = [FFMIP_OT_bake.invoke(op, ctx, None)]
     if results[0] == {"RUNNING_MODAL"}:
         assert wm.handlers == [op] and wm.ffmip_progress.running
-        for event in events(wm.timers[0]):
+        assert len(wm.timers) == 1
+        for event in events:
             results.append(FFMIP_OT_bake.modal(op, ctx, event))
             if results[-1] != {"RUNNING_MODAL"} and results[-1] != {"PASS_THROUGH"}:
                 break
@@ -193,15 +208,15 @@ def _modal_bake(events):
     return op, ctx, results
 
 
-def _ticks(timer, first=()):
+def _ticks(first=()):
     yield from first
     for _ in range(10000):
-        yield SimpleNamespace(type="TIMER", value="NOTHING", timer=timer)
+        yield SimpleNamespace(type="TIMER", value="NOTHING")
 
 
 def test_modal_bake_runs_the_job_from_its_timer(board, tmp_path):
-    mouse = SimpleNamespace(type="MOUSEMOVE", value="NOTHING", timer=None)
-    op, ctx, results = _modal_bake(lambda timer: _ticks(timer, [mouse]))
+    mouse = SimpleNamespace(type="MOUSEMOVE", value="NOTHING")
+    op, ctx, results = _modal_bake(_ticks([mouse]))
     assert results[1] == {"PASS_THROUGH"} and results[-1] == {"FINISHED"}
     assert op.reports == [({"INFO"}, f"ffmip: wrote 6 files for 2 modes, 1 of 1 frames complete (1), in {tmp_path / 'out'}")]
     wm = ctx.window_manager
@@ -212,8 +227,8 @@ def test_modal_bake_runs_the_job_from_its_timer(board, tmp_path):
 
 def test_modal_bake_esc_cancels(board, tmp_path):
     board.ffmip.use_frame_range, board.ffmip.frame_start, board.ffmip.frame_end = True, 1, 20
-    esc = SimpleNamespace(type="ESC", value="PRESS", timer=None)
-    op, ctx, results = _modal_bake(lambda timer: _ticks(timer, [esc]))
+    esc = SimpleNamespace(type="ESC", value="PRESS")
+    op, ctx, results = _modal_bake(_ticks([esc]))
     assert results[-1] == {"CANCELLED"} and op.reports[0][0] == {"WARNING"}
     assert "bake cancelled; wrote" in op.reports[0][1] and "whole files only" in op.reports[0][1]
     assert " of 20 frames complete (" in op.reports[0][1]
@@ -222,12 +237,12 @@ def test_modal_bake_esc_cancels(board, tmp_path):
 
 def test_modal_bake_reports_bad_input(board):
     board.ffmip.image = None
-    op, ctx, results = _modal_bake(lambda timer: ())
+    op, ctx, results = _modal_bake(())
     assert results == [{"CANCELLED"}] and op.reports == [({"ERROR"}, "choose the image to bake in the ffmip panel")]
     assert not ctx.window_manager.ffmip_progress.running
     board.ffmip.image = bpy.data.images["checkerboard"]
     board.ffmip.uv_map = "missing"  # footprints fail on the main thread, in poll()
-    op, ctx, results = _modal_bake(_ticks)
+    op, ctx, results = _modal_bake(_ticks())
     assert results[-1] == {"CANCELLED"} and op.reports[0][0] == {"ERROR"}
     assert "has no UV map 'missing'" in op.reports[0][1] and "(wrote 0 files for 2 modes, 0 of 1 frames complete (none)" in op.reports[0][1]
     assert not ctx.window_manager.ffmip_progress.running and not ctx.window_manager.timers

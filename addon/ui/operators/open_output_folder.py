@@ -7,7 +7,7 @@ import os
 
 import bpy
 
-from ...bake import BakeError
+from ...errors import BakeError
 
 
 def open_folder(path: str) -> None:
