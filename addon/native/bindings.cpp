@@ -229,7 +229,11 @@ PYBIND11_MODULE(_native, m) {
     m.doc() = "ffmip native core: MIPmaps, FFM weighting tables and every filter mode";
     register_raster(m);
 
-    py::enum_<Wrap>(m, "Wrap").value("repeat", Wrap::Repeat).value("clamp", Wrap::Clamp).value("black", Wrap::Black);
+    py::enum_<Wrap>(m, "Wrap")
+        .value("repeat", Wrap::Repeat)
+        .value("clamp", Wrap::Clamp)
+        .value("black", Wrap::Black)
+        .value("mirror", Wrap::Mirror);
     bind_enum<Mode>(m, "Mode", kModeNames);
     bind_enum<Snapping>(m, "Snapping", kSnappingNames);
     bind_enum<Collapsed>(m, "Collapsed", kCollapsedNames);

@@ -59,6 +59,19 @@ inline bool all_within(const double* c, double limit) {
 #endif
 }
 
+// The whole periods (in UV) to take off an axis whose lowest corner is at lo:
+// 1 a period under Repeat, 2 under Mirror (a texture and its mirror image),
+// none under the other wraps. Exact: floor, halving and doubling round nothing.
+inline double period_shift(double lo, Wrap wrap) {
+    switch (wrap) {
+        case Wrap::Repeat: return std::floor(lo);
+        case Wrap::Mirror: return 2 * std::floor(0.5 * lo);
+        case Wrap::Clamp:
+        case Wrap::Black: break;
+    }
+    return 0.0;
+}
+
 // Fills fp from 8 doubles (4 corners, u then v); false where a corner is not
 // finite or lies beyond 2^28 level-0 texels from the origin, where texel
 // indices would come close to overflowing int.
@@ -66,15 +79,15 @@ inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& 
     if (!all_within(corners, mip.uv_limit())) return false;
     for (int k = 0; k < 4; ++k) fp.uv.p[k] = {corners[2 * k], corners[2 * k + 1]};
 
-    // Shift by whole periods so the corners sit near [0, 1]: the filters then
-    // work close to the origin, where float texel coordinates are exact enough.
+    // Shift by whole periods so the corners sit near [0, 1] ([0, 2] under
+    // mirror): the filters then work close to the origin, where float texel
+    // coordinates are exact enough.
     // The lowest corner decides: a minimum is exact, so the shift is the same
     // for any starting corner.
     const Vec2* p = fp.uv.p;
     const double lo_u = std::min(std::min(p[0].x, p[1].x), std::min(p[2].x, p[3].x));
     const double lo_v = std::min(std::min(p[0].y, p[1].y), std::min(p[2].y, p[3].y));
-    const double su = mip.wrap_u() == Wrap::Repeat ? std::floor(lo_u) : 0.0;
-    const double sv = mip.wrap_v() == Wrap::Repeat ? std::floor(lo_v) : 0.0;
+    const double su = period_shift(lo_u, mip.wrap_u()), sv = period_shift(lo_v, mip.wrap_v());
     for (Vec2& c : fp.uv.p) c = {c.x - su, c.y - sv};
     return true;
 }

@@ -24,7 +24,14 @@
 
 namespace ffmip {
 
-enum class Wrap : uint8_t { Repeat, Clamp, Black };
+// What a texel index outside the texture reads, per axis.
+enum class Wrap : uint8_t {
+    Repeat,  // the texture tiles the plane (period n texels)
+    Clamp,   // the edge texel continues
+    Black,   // zero in every channel
+    Mirror,  // the texture and its mirror image alternate (period 2 n), as
+             // Blender's Image Texture MIRROR extension
+};
 
 // One axis's wrap rule applied to a texel index. Returns false where the texel
 // lies outside the texture under Black (it then reads as zero in every channel).
@@ -40,6 +47,13 @@ inline bool wrap_index(int& i, int n, Wrap wrap) {
             return true;
         case Wrap::Black:
             break;
+        case Wrap::Mirror: {
+            const int period = 2 * n;
+            i %= period;
+            if (i < 0) i += period;
+            if (i >= n) i = period - 1 - i;
+            return true;
+        }
     }
     return false;
 }

@@ -18,7 +18,9 @@ namespace {
 
 // Running sum R_j(i) of row j for any column i (wrapped row j), per channel
 // (C of them, rp.channels): whole periods under repeat, the edge texel
-// continued under clamp, and nothing beyond the texture under black.
+// continued under clamp, nothing beyond the texture under black, and under
+// mirror whole periods of 2 W texels, whose second half runs the row
+// backwards: R(W + k) = total + (total - R(W - k)) for k in [0, W].
 template <int C>
 void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) {
     const int W = rp.width;
@@ -42,6 +44,18 @@ void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) 
         case Wrap::Black:
             for (int c = 0; c < C; ++c) out[c] = i < 0 ? 0.0 : total[c];
             return;
+        case Wrap::Mirror: {
+            const int q = static_cast<int>(std::floor(static_cast<double>(i) / (2 * W)));
+            const int r = i - q * 2 * W;  // in [0, 2 W)
+            if (r <= W) {
+                const double* part = rp.at(r, j);
+                for (int c = 0; c < C; ++c) out[c] = 2 * q * total[c] + part[c];
+            } else {
+                const double* back = rp.at(2 * W - r, j);
+                for (int c = 0; c < C; ++c) out[c] = (2 * q + 2) * total[c] - back[c];
+            }
+            return;
+        }
     }
 }
 

@@ -85,7 +85,7 @@ def test_ranges_and_choices():
 
 
 def test_wrap_names():
-    assert tuple(_native.Wrap.__members__) == ("repeat", "clamp", "black")
+    assert tuple(_native.Wrap.__members__) == ("repeat", "clamp", "black", "mirror")
 
 
 def test_filter_path_replaces_path():
