@@ -93,16 +93,14 @@ def image_texels(image) -> np.ndarray:
     return out
 
 
-# The Image Texture node's extension -> ffmip's wrap. MIRROR has no ffmip wrap.
-EXTENSION_WRAPS = {"REPEAT": "repeat", "EXTEND": "clamp", "CLIP": "black"}
+# The Image Texture node's extension -> ffmip's wrap (every extension Blender has).
+EXTENSION_WRAPS = {"REPEAT": "repeat", "EXTEND": "clamp", "CLIP": "black", "MIRROR": "mirror"}
 
 
 def image_wrap(image, objects=()) -> str:
     """The ffmip wrap matching the Image Texture node's extension for this
     image in the objects' materials: REPEAT -> repeat, EXTEND -> clamp,
-    CLIP -> black (the first node found; repeat if none). Raises
-    :class:`BakeError` for an extension with no ffmip wrap (MIRROR), naming
-    the node and material; the caller then has to give the wrap itself."""
+    CLIP -> black, MIRROR -> mirror (the first node found; repeat if none)."""
     for ob in objects:
         for slot in getattr(ob, "material_slots", ()):
             mat = slot.material
@@ -110,12 +108,5 @@ def image_wrap(image, objects=()) -> str:
                 continue
             for node in mat.node_tree.nodes:
                 if node.type == "TEX_IMAGE" and node.image == image:
-                    wrap = EXTENSION_WRAPS.get(node.extension)
-                    if wrap is None:
-                        raise BakeError(
-                            f"Image Texture node {node.name!r} in material {mat.name!r} uses extension "
-                            f"{node.extension}, which ffmip cannot filter; give the wrap yourself "
-                            f"(--wrap {'|'.join(EXTENSION_WRAPS.values())}) or set the node's extension to "
-                            f"{', '.join(EXTENSION_WRAPS)}")
-                    return wrap
+                    return EXTENSION_WRAPS[node.extension]
     return "repeat"

@@ -4,6 +4,7 @@ float images used as Blender holds them, and the node's extension as a wrap."""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -14,9 +15,11 @@ from conftest import require
 
 bpy = require("bpy")
 
+import ffmip
 from ffmip import bake as writer
 from ffmip import io
 from ffmip.blender import bake, cli, images
+from ffmip.blender import scene_footprints as fpm
 
 
 # IEC 61966-2-1's sRGB decoding of each byte value (and of 256, for the last step's size).
@@ -162,23 +165,24 @@ def _board_node(scenes):
 def test_extension_gives_the_wrap(scenes):
     _, node = _board_node(scenes)
     ground = [bpy.data.objects["ground"]]
-    for extension, wrap in (("REPEAT", "repeat"), ("EXTEND", "clamp"), ("CLIP", "black")):
+    for extension, wrap in (("REPEAT", "repeat"), ("EXTEND", "clamp"), ("CLIP", "black"), ("MIRROR", "mirror")):
         node.extension = extension
         assert images.image_wrap(node.image, ground) == wrap
     assert images.image_wrap(node.image, []) == "repeat"
+    # Every extension Blender offers has a wrap.
+    assert set(node.bl_rna.properties["extension"].enum_items.keys()) == set(images.EXTENSION_WRAPS)
 
 
-def test_mirror_extension_is_refused_unless_a_wrap_is_given(scenes, tmp_path):
+def test_mirror_extension_bakes_with_the_mirror_wrap(scenes, tmp_path):
     scene, node = _board_node(scenes)
     node.extension = "MIRROR"
-    material = bpy.data.objects["ground"].active_material.name
-    with pytest.raises(writer.BakeError, match=rf"node {node.name!r} in material {material!r} uses extension MIRROR"
-                                               r".*--wrap repeat\|clamp\|black"):
-        bake.bake_scene(scene, out=tmp_path / "a", image="checkerboard", modes=["trilinear"], progress=False)
-    assert not (tmp_path / "a").exists()
-    res = bake.bake_scene(scene, out=tmp_path / "b", image="checkerboard", modes=["trilinear"], wrap="clamp",
-                          progress=False)
-    assert res.files
+    res = bake.bake_scene(scene, out=tmp_path / "a", image="checkerboard", modes=["trilinear"], progress=False)
+    stats = json.loads((tmp_path / "a" / "trilinear" / "stats.json").read_text())
+    assert stats["wrap"] == "mirror"
+    fp = fpm.footprints(scene, image="checkerboard")
+    mip = ffmip.MipMap(images.image_texels("checkerboard")[..., :3], wrap="mirror")
+    want = ffmip.filter(mip, fp.quads[fp.mask], "trilinear").colors
+    np.testing.assert_array_equal(res.last["trilinear"][fp.mask, :3], want)
 
 
 def test_image_file_in_any_colour_space(scenes, tmp_path, capsys):
