@@ -11,7 +11,9 @@ paper's figures 7-15 are the model: the same view in every mode, crops that
 show the texels.
 
 Writes ``OUT/frame_NNNN.png`` per frame, ``OUT/sheet.gif`` for two frames or
-more, and ``OUT/sheet.json`` with every number a label shows.
+more (where the installed OpenImageIO can write GIFs: its 3.0 wheels cannot;
+``sheet.json`` then says so), and ``OUT/sheet.json`` with every number a
+label shows.
 """
 
 from __future__ import annotations
@@ -191,8 +193,12 @@ def contact_sheet(bake_dir, out, *, modes=None, frames=None, reference: str = "r
     rgba = [np.concatenate([s, np.ones(s.shape[:2] + (1,), np.float32)], -1) for s in sheets]
     for frame, sheet in zip(frames, rgba):
         io.write_png(out / f"{frame_name(frame)}.png", sheet)
+    summary["animation"] = None
     if len(rgba) > 1:
-        io.write_gif(out / "sheet.gif", rgba, fps)
+        try:
+            summary["animation"] = io.write_gif(out / "sheet.gif", rgba, fps).name
+        except io.ImageFileError as e:  # an OpenImageIO built without a GIF writer (3.0's wheels)
+            summary["animation"] = f"not written: {e}"
     io.atomic_write(out / "sheet.json", (json.dumps(summary, indent=2, sort_keys=True) + "\n").encode())
     return summary
 
@@ -258,5 +264,7 @@ def _run_command(args) -> int:
     summary = contact_sheet(args.bake, out, modes=modes, frames=frames, reference=args.reference,
                             crops=args.crops, crop_size=args.crop_size, fps=args.fps)
     n = len(summary["frames"])
-    print(f"wrote {n} sheet{'s' if n != 1 else ''}{' and sheet.gif' if n > 1 else ''} to {out}")
+    print(f"wrote {n} sheet{'s' if n != 1 else ''} to {out}")
+    if summary["animation"]:
+        print(f"animation: {summary['animation']}")
     return 0

@@ -76,6 +76,10 @@ def test_sheet_shows_each_bake_with_its_numbers(tmp_path):
             label = png[top + sheet.GAP : top + sheet.GAP + sheet.LABEL_HEIGHT, x0 : x0 + w]
             assert (label > 128).sum() > 50  # text was drawn
 
+    if oiio.ImageOutput.create("gif") is None:  # OpenImageIO 3.0's wheels have no GIF writer
+        assert summary["animation"].startswith("not written") and not (tmp_path / "sheet" / "sheet.gif").exists()
+        return
+    assert summary["animation"] == "sheet.gif"
     gif = oiio.ImageInput.open(str(tmp_path / "sheet" / "sheet.gif"))
     try:
         assert gif.spec().width == png.shape[1] and gif.spec().height == png.shape[0]

@@ -73,11 +73,11 @@ def test_texels_beyond_the_limit_are_rejected_and_at_the_limit_give_finite_resul
 
 
 @pytest.mark.parametrize("kw,exc,name", [
-    (dict(wrap="mirror"), ValueError, "wrap"),
+    (dict(wrap="tile"), ValueError, "wrap"),
     (dict(wrap="Repeat"), ValueError, "wrap"),
     (dict(wrap=1), TypeError, "wrap"),
     (dict(wrap=None), TypeError, "wrap"),
-    (dict(wrap_u="mirror"), ValueError, "wrap_u"),
+    (dict(wrap_u="tile"), ValueError, "wrap_u"),
     (dict(wrap_v=2), TypeError, "wrap_v"),
 ])
 def test_bad_wrap(kw, exc, name):
