@@ -282,7 +282,7 @@ def byte_weight(w):
     return np.floor(255.0 * np.asarray(w, np.float64) + 0.5).astype(np.int64)
 
 
-# ---- FFM, re-derived from the documented rules (ffm.cpp) -------------------------------
+# ---- FFM, re-derived from the documented rules (ffm_plan.cpp, ffm_window.cpp) ----------
 
 
 def ceil_log2(x: float) -> int:
@@ -337,7 +337,7 @@ def snap(qt, snapping: str, a: int, b: int, tie: str = "right_top"):
 
 def plan(levels, q0, M: int, snapping: str, fit: bool, tie: str = "right_top", search: str = "candidates"):
     """FFM's level and shape for the quad q0 (level-0 texel coordinates), per
-    ffm.cpp's documented eq 9 rounding: the candidates are the two table shapes
+    ffm_plan.cpp's documented eq 9 rounding: the candidates are the two table shapes
     around eq 8's a = sqrt(M f), f = u / v ("all": every shape, the rule before
     the speed-ups); each starts at eq 11's level (one below with integer
     snapping); with fit, the finest level at
@@ -636,7 +636,7 @@ def width_across_midline(q_texels):
 
 
 def midline_mean(level, q_texels, wrap_u="repeat", wrap_v="repeat"):
-    """FFM's thin footprints (ffm.cpp's midline_mean): the integral of the
+    """FFM's thin footprints (ffm_collapsed.cpp's midline_mean): the integral of the
     texels along the midline, weighted by the quad's width across it, linear
     from one end to the other. A midline of no length gives its texel."""
     a, b, wa, wb = midline(q_texels)

@@ -18,7 +18,7 @@ from helpers import ALL_MODES, mixed_quads, mode_options, random_texture, same_b
 
 # Modes whose result the design makes independent of corner labels bit for bit:
 # FFM's level comes from the bounding box, the snap from each corner alone and
-# the split "depends on the corners, not on their labels" (ffm.cpp), and
+# the split "depends on the corners, not on their labels" (ffm_window.cpp), and
 # ffm_exact integrates the canonically labelled quad (vec2.h's canonical).
 # Elsewhere float sums run in another order, so a tolerance applies.
 LABEL_EXACT = {"ffm", "ffm_exact"}
