@@ -5,8 +5,8 @@ MIP pyramid and loading tables again), then merged.
 
     python benchmarks/farm_overhead.py [--size 200] [--frames 48] [--chunks 4] [--repeats 3]
 
-Prints the median wall time of each (seconds), their ratio, and the
-overhead per chunk. Needs the bpy module.
+Prints, as a markdown table, the median wall time of each (seconds), their
+ratio, and the overhead per chunk. Needs the bpy module.
 """
 
 from __future__ import annotations
@@ -59,10 +59,12 @@ def main() -> int:
             farm.merge_chunks(out, specs)
             chunked.append(time.perf_counter() - t0)
     s, c = statistics.median(single), statistics.median(chunked)
-    print(f"{args.frames} frames, modes {MODES}, {args.size}x{args.size}, medians of {args.repeats}")
-    print(f"one job:            {s:8.2f} s")
-    print(f"{len(specs)} chunks in a row:  {c:8.2f} s   ({c / s:.2f}x)")
-    print(f"overhead per chunk: {(c - s) / len(specs):8.2f} s")
+    print(f"{args.frames} frames, modes {MODES}, {args.size}x{args.size}, medians of {args.repeats} runs\n")
+    print("| run | wall time s | against one job |")
+    print("|---|---:|---:|")
+    print(f"| one job | {s:.2f} | 1.00 |")
+    print(f"| {len(specs)} chunks in a row, merged | {c:.2f} | {c / s:.2f} |")
+    print(f"\nOverhead per chunk: {(c - s) / len(specs):.2f} s.")
     return 0
 
 

@@ -4,7 +4,7 @@ Runs, each in a child process of this interpreter: filter_modes.py (speed
 against error for every mode, and every claim and target of ffmip's
 targets.toml), threads.py (two threads against one), huge_pages.py (MIP levels
 on huge pages or not), instruction_counts.py (valgrind; skipped where it is
-missing) and footprints_blender.py (where bpy imports). Their markdown output
+missing), footprints_blender.py and farm_overhead.py (where bpy imports). Their markdown output
 goes into the doc under a header naming the commit, the machine, its load and
 the date, so every figure in the doc comes from the same run and none is
 written by hand.
@@ -88,6 +88,14 @@ SECTIONS = [
         ("--repeat", "5"), None,
         "`ffmip.blender.footprints()` on a large mesh, and the demo's bake (every mode, files "
         "written), with the bpy module.",
+        needs="bpy"),
+    Section(
+        "Farm chunks", "farm_overhead.py",
+        ("--repeats", "3"), ("--size", "24", "--frames", "4", "--chunks", "2", "--repeats", "1"),
+        "A 48-frame bake of four modes (trilinear, ffm, ffm_adaptive, ewa) of the animation scene, "
+        "200x200, as one `python -m ffmip bake` and as the four chunks a `python -m ffmip farm "
+        "--chunk 12` job runs, one after the other, each a fresh process (start-up, opening the "
+        ".blend, building the pyramid, loading tables), then merged; medians of interleaved runs.",
         needs="bpy"),
 ]
 

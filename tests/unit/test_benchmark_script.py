@@ -74,6 +74,8 @@ def test_performance_doc_quick_run_writes_every_section(tmp_path):
     assert not re.search(r"^#{1,3} Claims", text, re.M)
     for title in ("Two threads against one", "MIP levels on huge pages"):
         assert "| mode |" in body[title] or "Not run:" in body[title], body[title]
+    farm = body["Farm chunks"]
+    assert ("| one job |" in farm and "Overhead per chunk" in farm) or "Not run:" in farm, farm
 
 
 def test_both_timing_orders_time_every_config_on_one_and_all_threads(monkeypatch):
