@@ -32,6 +32,10 @@ from pathlib import Path
 from . import bake as writer
 from . import io
 from .errors import BakeError
+from .options import FIELDS, flag
+
+#: The filter options' names (FilterOptions fields), for picking them out of bake settings.
+FIELD_NAMES = frozenset(f["name"] for f in FIELDS)
 
 CHUNKS_DIR = ".chunks"
 TEMPLATE_SCHEMA = "jobtemplate-2023-09"
@@ -284,6 +288,31 @@ def _forwarded(parser: argparse.ArgumentParser, args: argparse.Namespace, skip: 
             line.append(action.option_strings[-1])
         else:
             line += [action.option_strings[-1], str(value)]
+    return line
+
+
+def bake_arguments(*, image: str, modes, camera: str | None = None, objects=None, uv_map: str | None = None,
+                   wrap: str | None = None, options: dict | None = None) -> list[str]:
+    """The ``bake`` command line (after the scene, frames and output folder)
+    for these settings: what the add-on's Farm Job button passes to every
+    chunk. ``options``: FilterOptions fields by name; those at their default
+    are left out, so the bake's own defaults apply."""
+    line = ["--image", image, "--modes", ",".join(modes)]
+    for name, value in (("--camera", camera), ("--uv-map", uv_map), ("--wrap", wrap)):
+        if value:
+            line += [name, value]
+    if objects:
+        line += ["--objects", ",".join(objects)]
+    defaults = {f["name"]: f["default"] for f in FIELDS}
+    for name, value in (options or {}).items():
+        if name == "threads":  # the worker's business, not the bake's result
+            continue
+        if value == defaults[name]:
+            continue
+        if isinstance(value, bool):
+            line.append(flag(name) if value else "--no-" + flag(name)[2:])
+        else:
+            line += [flag(name), str(value)]
     return line
 
 

@@ -72,6 +72,7 @@ def draw_results(layout, context) -> None:
     col = layout.column(align=True)
     col.operator("ffmip.compare_in_compositor", icon="NODE_COMPOSITING")
     col.operator("ffmip.render_comparison_sheet", icon="IMAGE_DATA")
+    layout.operator("ffmip.write_farm_job", icon="NETWORK_DRIVE")
 
 
 class _Settings:

@@ -9,4 +9,5 @@ MODULES = (
     "apply_to_materials",
     "compare_in_compositor",
     "render_comparison_sheet",
+    "write_farm_job",
 )
