@@ -23,3 +23,17 @@ def ui(blank):
     ffmip.ui.register()
     yield ffmip.ui
     ffmip.ui.unregister()
+
+
+@pytest.fixture
+def board(ui, blank, tmp_path):
+    """A small checkerboard scene whose ffmip settings bake two modes to tmp_path/out."""
+    import bpy
+
+    scene = blank.checkerboard(size=24, texture=32, squares=4)
+    s = scene.ffmip
+    s.image = bpy.data.images["checkerboard"]
+    s.use_default_modes = False
+    s.modes = {"trilinear", "ffm"}
+    s.output_dir = str(tmp_path / "out")
+    return scene

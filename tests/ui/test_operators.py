@@ -29,18 +29,6 @@ def _images(tree):
     return {k: v for k, v in tree.items() if not k.endswith(".json")}
 
 
-@pytest.fixture
-def board(ui, blank, tmp_path):
-    """A small checkerboard scene whose ffmip settings bake two modes to tmp_path/out."""
-    scene = blank.checkerboard(size=24, texture=32, squares=4)
-    s = scene.ffmip
-    s.image = bpy.data.images["checkerboard"]
-    s.use_default_modes = False
-    s.modes = {"trilinear", "ffm"}
-    s.output_dir = str(tmp_path / "out")
-    return scene
-
-
 def test_settings_give_the_bake_kwargs(board, tmp_path, blank):
     s, ctx = board.ffmip, bpy.context
     kw = s.bake_kwargs(ctx)

@@ -15,14 +15,10 @@ from ffmip.blender import compositor
 
 
 @pytest.fixture
-def baked(ui, blank, tmp_path):
-    """A small checkerboard scene, saved, baked by the Bake operator with three modes."""
-    scene = blank.checkerboard(size=24, texture=32, squares=4)
-    s = scene.ffmip
-    s.image = bpy.data.images["checkerboard"]
-    s.use_default_modes = False
-    s.modes = {"trilinear", "ffm", "reference"}
-    s.output_dir = str(tmp_path / "out")
+def baked(board, tmp_path):
+    """The board scene, saved, baked by the Bake operator with the reference too."""
+    scene = board
+    scene.ffmip.modes = {"trilinear", "ffm", "reference"}
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "board.blend"))
     assert bpy.ops.ffmip.bake() == {"FINISHED"}
     return scene, tmp_path / "out"
@@ -63,10 +59,7 @@ def test_write_farm_job_carries_the_panel_settings(baked):
     assert "--snapping" not in script  # defaults stay the bake's own
 
 
-def test_write_farm_job_needs_a_saved_file(ui, blank, tmp_path):
-    scene = blank.checkerboard(size=24, texture=32, squares=4)
-    scene.ffmip.image = bpy.data.images["checkerboard"]
-    scene.ffmip.output_dir = str(tmp_path / "out")
+def test_write_farm_job_needs_a_saved_file(board, tmp_path):
     with pytest.raises(RuntimeError, match="save the .blend first"):
         bpy.ops.ffmip.write_farm_job()
     assert not (tmp_path / "out").exists()
