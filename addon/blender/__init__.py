@@ -1,5 +1,6 @@
 """The Blender layer: scene -> footprints, bpy images -> textures, the bake,
-the scene builders and the ``ffmip`` command line.
+the Footprint Texture node and materials, compositor comparisons, the scene
+builders and the ``ffmip`` command line.
 
 Importing this package does not import bpy; each name below imports its
 module (and bpy) on first use, so ``python -m ffmip`` and the bpy-free core
@@ -17,7 +18,7 @@ _LAZY = {
     "camera_rays": "scene_footprints",
     "image_texels": "images",
     "bake_scene": "bake",
-    "BakeOptions": "bake",
+    "Bake": "bake",
 }
 
 __all__ = sorted(_LAZY)
