@@ -48,8 +48,11 @@ Sample FFMFilter::finish_adaptive(const AdaptivePending& pending) {
     const Plan& one = pending.plan;
     const double la = pending.la, lb = pending.lb;
     // Level 0 has no finer level to reach: such footprints stop here without
-    // planning two halves.
-    if (opt_.two_windows && one.level > 0) {
+    // planning two halves. Only the most distorted footprints are tried with
+    // two (two_window_limit, the same q^2 / area test as isotropy_limit): the
+    // paper spends 2 M texels on about a third of its FFM pixels (Fig. 9).
+    const double lq = std::max(la, lb);
+    if (opt_.two_windows && one.level > 0 && lq * lq > opt_.two_window_limit * polygon_area(q0.p, 4)) {
         // Two windows (Fig. 6): halves cut across the longer pair of edges, each
         // filtered with its own M-texel window, when that reaches a finer level.
         const Vec2* p = q0.p;

@@ -121,8 +121,13 @@ inline constexpr double kUnbounded = std::numeric_limits<double>::quiet_NaN();
       "level-0 texels) is at most this many times its area is near-isotropic and goes to "      \
       "trilinear. A ratio, no unit.")                                                           \
     X(bool, two_windows, true, kUnbounded, kUnbounded, kAnyInt,                                 \
-      "ffm_adaptive: split a distorted footprint into two windows (2 M texels) when that "      \
-      "reaches a finer level than one window.")                                                 \
+      "ffm_adaptive: split a distorted footprint into two windows (2 M texels) when its "       \
+      "distortion exceeds two_window_limit and each half reaches a finer level than one "       \
+      "window.")                                                                                \
+    X(double, two_window_limit, 1.0, 1.0, kUnbounded, kAnyInt,                                  \
+      "ffm_adaptive with two_windows: only a footprint whose q^2 is more than this many "       \
+      "times its area (as isotropy_limit measures it) is tried with two windows; at most "      \
+      "isotropy_limit: every distorted one. A ratio, no unit.")                                 \
     X(Collapsed, collapsed, Collapsed::Midline, kUnbounded, kUnbounded, kAnyInt,                \
       "ffm, ffm_adaptive: what to do where snapping leaves a footprint no area "                \
       "(FilterPath.FFM_COLLAPSED): midline, the width-weighted mean along the unsnapped "       \

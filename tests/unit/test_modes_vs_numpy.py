@@ -326,17 +326,23 @@ def test_ffm_exact_matches_numpy_coverage(window, M, wrap):
     assert checked > len(q) // 2
 
 
-def test_ffm_adaptive_follows_the_documented_policy():
+# The defaults (the paper's distribution), the rule before two_window_limit
+# (every distorted footprint tried with two windows), and one between.
+@pytest.mark.parametrize("limits", [{}, {"isotropy_limit": 2.0, "two_window_limit": 1.0},
+                                    {"isotropy_limit": 4.0, "two_window_limit": 12.0}])
+def test_ffm_adaptive_follows_the_documented_policy(limits):
+    opts = ffmip.FilterOptions(**limits)
+    iso, two = opts.isotropy_limit, opts.two_window_limit
     h = w = 128
     tex = random_texture(h, w, 3, seed=1)
     mip = ffmip.MipMap(tex)
     q = np.concatenate([
         parallelograms(100, w, h, size=(0.1, 0.8), aspect=(1, 1.2), seed=1),  # magnified
         parallelograms(100, w, h, size=(2, 10), aspect=(1, 1.3), seed=2),  # isotropic
-        parallelograms(200, w, h, size=(1, 4), aspect=(6, 16), seed=3),  # distorted
+        parallelograms(300, w, h, size=(1, 4), aspect=(3, 48), seed=3),  # distorted
     ])
-    res = {m: ffmip.filter(mip, q, mode=m) for m in ("bilinear", "trilinear", "ffm_adaptive")}
-    one = ffmip.filter(mip, q, mode="ffm_adaptive", two_windows=False)
+    res = {m: ffmip.filter(mip, q, mode=m, **limits) for m in ("bilinear", "trilinear", "ffm_adaptive")}
+    one = ffmip.filter(mip, q, mode="ffm_adaptive", two_windows=False, **limits)
     fixed = ffmip.filter(mip, q, mode="ffm")
     r = res["ffm_adaptive"]
     P = ffmip.FilterPath
@@ -348,11 +354,13 @@ def test_ffm_adaptive_follows_the_documented_policy():
         if not qq > 1:
             assert path == int(P.BILINEAR)
             assert np.array_equal(r.colors[k], res["bilinear"].colors[k])
-        elif qq * qq <= 2.0 * area * (1 - 1e-9):
+        elif qq * qq <= iso * area * (1 - 1e-9):
             assert path == int(P.TRILINEAR)
             assert np.array_equal(r.colors[k], res["trilinear"].colors[k])
-        elif qq * qq > 2.0 * area * (1 + 1e-9):
+        elif qq * qq > iso * area * (1 + 1e-9):
             assert path in (int(P.FFM), int(P.FFM_COLLAPSED), int(P.FFM_TWO_WINDOWS), int(P.LEVEL_FALLBACK))
+            if qq * qq <= two * area * (1 - 1e-9):
+                assert path != int(P.FFM_TWO_WINDOWS)
             if path == int(P.FFM_TWO_WINDOWS):
                 # 16 texels a window, or the cells a collapsed half covers
                 # (at most (a + 1)(b + 1) <= 27 for M = 16)

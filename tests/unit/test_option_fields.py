@@ -30,7 +30,7 @@ def fields() -> list[dict]:
 
 def test_fields_are_the_bound_attributes_in_struct_order():
     assert [f["name"] for f in fields()] == bound_attributes()
-    assert len(fields()) == 13
+    assert len(fields()) == 14
 
 
 def test_every_field_has_its_keys_and_a_doc():
@@ -69,6 +69,7 @@ def test_ranges_and_choices():
     assert ranges == {
         "M": (None, None),
         "isotropy_limit": (1.0, None),
+        "two_window_limit": (1.0, None),
         "midline_width": (0.0, None),
         "ewa_max_anisotropy": (1.0, None),
         "fa_max_probes": (1, 1024),
@@ -99,7 +100,8 @@ def test_filter_path_replaces_path():
 
 @pytest.mark.parametrize(
     "name, value",
-    [("M", 12), ("isotropy_limit", 0.5), ("isotropy_limit", math.nan), ("midline_width", -1.0),
+    [("M", 12), ("isotropy_limit", 0.5), ("isotropy_limit", math.nan), ("two_window_limit", 0.5),
+     ("two_window_limit", math.inf), ("midline_width", -1.0),
      ("midline_width", math.inf), ("ewa_max_anisotropy", 0.0), ("fa_max_probes", 0),
      ("fa_max_probes", 1025), ("supersample", 257), ("threads", -1)],
 )
