@@ -116,18 +116,20 @@ inline constexpr double kUnbounded = std::numeric_limits<double>::quiet_NaN();
       "or integer (I, the nearest texel-grid corner; more accurate, larger tables).")           \
     X(Weights, weights, Weights::Byte, kUnbounded, kUnbounded, kAnyInt,                         \
       "FFM's table weights: byte (the paper's 0..255 per texel) or float (float coverage).")    \
-    X(double, isotropy_limit, 2.0, 1.0, kUnbounded, kAnyInt,                                    \
+    X(double, isotropy_limit, 12.0, 1.0, kUnbounded, kAnyInt,                                   \
       "ffm_adaptive: a footprint whose trilinear square q^2 (q the longer derivative, in "      \
       "level-0 texels) is at most this many times its area is near-isotropic and goes to "      \
-      "trilinear. A ratio, no unit.")                                                           \
+      "trilinear. A ratio, no unit; the default gives the paper's Fig. 9 distribution "         \
+      "(about 90% trilinear on the checkerboard plane).")                                       \
     X(bool, two_windows, true, kUnbounded, kUnbounded, kAnyInt,                                 \
       "ffm_adaptive: split a distorted footprint into two windows (2 M texels) when its "       \
       "distortion exceeds two_window_limit and each half reaches a finer level than one "       \
       "window.")                                                                                \
-    X(double, two_window_limit, 1.0, 1.0, kUnbounded, kAnyInt,                                  \
+    X(double, two_window_limit, 24.0, 1.0, kUnbounded, kAnyInt,                                 \
       "ffm_adaptive with two_windows: only a footprint whose q^2 is more than this many "       \
       "times its area (as isotropy_limit measures it) is tried with two windows; at most "      \
-      "isotropy_limit: every distorted one. A ratio, no unit.")                                 \
+      "isotropy_limit: every distorted one. A ratio, no unit; the default gives the "           \
+      "paper's share of two-window pixels (about 3%).")                                         \
     X(Collapsed, collapsed, Collapsed::Midline, kUnbounded, kUnbounded, kAnyInt,                \
       "ffm, ffm_adaptive: what to do where snapping leaves a footprint no area "                \
       "(FilterPath.FFM_COLLAPSED): midline, the width-weighted mean along the unsnapped "       \

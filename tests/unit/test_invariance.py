@@ -99,7 +99,7 @@ def test_two_window_split_tie_does_not_depend_on_labels():
     two windows) then picks a different cut for different starting corners."""
     mip = ffmip.MipMap(random_texture(16, 16, 3, seed=32), "repeat")
     q = (np.array([(-1, 1), (0, 0), (-1, -1), (-8, 0)], np.float64) / 16)[None]
-    got = [ffmip.filter(mip, x, mode="ffm_adaptive", M=8) for x in
+    got = [ffmip.filter(mip, x, mode="ffm_adaptive", M=8, isotropy_limit=2.0, two_window_limit=1.0) for x in
            (q, np.roll(q, 1, 1), np.roll(q, 2, 1), np.roll(q, 3, 1), q[:, ::-1])]
     assert all(int(r.path[0]) == int(ffmip.FilterPath.FFM_TWO_WINDOWS) for r in got)
     cols = np.array([r.colors[0] for r in got])

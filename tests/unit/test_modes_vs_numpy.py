@@ -450,9 +450,10 @@ def test_footprints_too_large_for_any_window_fall_back_to_trilinear(mode):
     rng = np.random.default_rng(3)
     c = rng.uniform(0, 1, (50, 1, 2))
     # squares 4..60 periods wide (ffm_exact: 80..200, past its 4096-cell
-    # window); ffm_adaptive sends isotropic ones to trilinear, so 1:8 rectangles
+    # window); ffm_adaptive sends footprints up to isotropy_limit (default 12)
+    # to trilinear itself, so 1:16 rectangles
     size = rng.uniform(40, 100, (50, 1, 1)) if mode == "ffm_exact" else rng.uniform(2, 30, (50, 1, 1))
-    shape = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * ([8, 1] if mode == "ffm_adaptive" else [1, 1])
+    shape = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * ([16, 1] if mode == "ffm_adaptive" else [1, 1])
     q = c + shape * size
     r = ffmip.filter(mip, q, mode=mode)
     tri = ffmip.filter(mip, q, mode="trilinear")
