@@ -19,13 +19,19 @@ Prints, in order:
 2. per setting, RMSE against ``reference`` on the minified pixels
    (ffmip.metrics) and ns/pixel on one thread, on every standard set
    (ffmip.synthetic.standard_sets, on the checkerboard texture) and on the
-   scene, beside trilinear and ffm: the speed-against-error table;
-3. the near-field staircase: RMSE against ``reference`` on the scene's
+   scene, beside trilinear and ffm: the speed-against-error table, with
+   the candidates for a preset (isotropy_limit, two_window_limit,
+   snapping, midline_width);
+3. every config over all sets: geometric means of its RMSE and time ratios
+   to trilinear and its place on their Pareto front (the scene is a set of
+   its own with --scene blender only, the analytic view being the
+   grazing_plane set);
+4. the near-field staircase: RMSE against ``reference`` on the scene's
    pixels whose centre lies within one texel (of the pixel's trilinear
    level) of a checker edge, at levels 0-1, for trilinear, ffm,
    ffm_adaptive and the candidates.
 
-    python benchmarks/adaptive_policy.py [--scene auto|blender|analytic]
+    python benchmarks/adaptive_policy.py [--scene auto|blender|analytic] [--size 600]
         [--footprints 20000] [--repeats 3] [--json out.json]
 """
 
@@ -60,7 +66,7 @@ COST_CONFIGS = [
       for iso, tw in ((2.0, 1.0), (4.0, 1.0), (8.0, 16.0), (12.0, 1.0), (12.0, 24.0), (16.0, 24.0), (32.0, 24.0))],
 ]
 
-# Candidates for the "best" preset: every combination of the options that
+# Candidates for a preset: every combination of the options that
 # trade error for cost beyond the paper's (M stays the caller's budget).
 CANDIDATES = [
     (f"iso={iso:g} two>{tw:g} {snap[0].upper()} midline<{mw:g}", "ffm_adaptive",
@@ -133,26 +139,26 @@ def edge_pixels(mip, quads: np.ndarray) -> np.ndarray:
     return (level < 2) & (d <= 2.0 ** np.floor(level))
 
 
-def _timed(mip, quads, mode, kw, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        res = ffmip.filter(mip, quads, mode, threads=1, **kw)
-        times.append(time.perf_counter() - t0)
-    return res, float(np.median(times)) / len(quads) * 1e9
-
-
 def cost_rows(mip, quads, configs, repeats):
     """Per config: ns/pixel (one thread, median) and RMSE against
-    ``reference`` on the minified pixels, and both as ratios to trilinear."""
+    ``reference`` on the minified pixels, and both as ratios to trilinear.
+    The timed runs go round-robin over the configs, so a slow spell of the
+    machine falls on all of them alike."""
     minified = metrics.minified(mip, quads)
     ref = ffmip.filter(mip, quads[minified], "reference").colors
     for _, mode, kw in configs:  # builds the tables before any timing
         ffmip.filter(mip, quads[:64], mode, **kw)
+    times = {label: [] for label, _, _ in configs}
+    for _ in range(repeats):
+        for label, mode, kw in configs:
+            t0 = time.perf_counter()
+            ffmip.filter(mip, quads, mode, threads=1, **kw)
+            times[label].append(time.perf_counter() - t0)
     rows = []
     for label, mode, kw in configs:
-        res, ns = _timed(mip, quads, mode, kw, repeats)
-        rows.append({"config": label, "mode": mode, "options": kw, "ns": ns,
+        res = ffmip.filter(mip, quads, mode, **kw)
+        rows.append({"config": label, "mode": mode, "options": kw,
+                     "ns": float(np.median(times[label])) / len(quads) * 1e9,
                      "rmse": metrics.rmse(res.colors[minified], ref), "texels": float(res.texels.mean())})
     base = next(r for r in rows if r["config"] == "trilinear")
     for r in rows:
@@ -234,6 +240,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", choices=["auto", "blender", "analytic"], default="auto",
                     help="where the demo view's footprints come from (auto: blender when bpy imports)")
+    ap.add_argument("--size", type=int, default=600, help="the demo view's width and height in pixels")
     ap.add_argument("--footprints", type=int, default=20000, help="footprints per synthetic set")
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per config (median reported)")
     ap.add_argument("--json", help="also write the measurements here")
@@ -241,7 +248,7 @@ def main():
 
     print(f"# ffmip {ffmip.__version__}: ffm_adaptive's policy against the paper's Fig. 9")
     mip = ffmip.MipMap(synthetic.checkerboard(TEXTURE, SQUARES))
-    quads, source = scene_quads(args.scene)
+    quads, source = scene_quads(args.scene, args.size)
     out = {"source": source, "sweep": print_sweep(mip, quads, source), "costs": {}}
 
     print("\n## Speed against error (checkerboard texture; one thread)")
@@ -261,7 +268,6 @@ def main():
     print("|---|---:|---:|---|")
     for r in front:
         print(f"| {r['config']} | {r['rmse_ratio']:.3f} | {r['time_ratio']:.2f} | {'yes' if r['front'] else ''} |")
-
     st = staircase(mip, quads, COST_CONFIGS + CANDIDATES)
     out["staircase"] = st
     print(f"\n## Near-field staircase: {st['pixels']:,} scene pixels within a texel of a checker edge, "
