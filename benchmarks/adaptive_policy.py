@@ -20,16 +20,17 @@ Prints, in order:
    (ffmip.metrics) and ns/pixel on one thread, on every standard set
    (ffmip.synthetic.standard_sets, on the checkerboard texture) and on the
    scene, beside trilinear and ffm: the speed-against-error table, with
-   the candidates for a preset (isotropy_limit, two_window_limit,
+   the candidates for ``preset="best"`` (isotropy_limit, two_window_limit,
    snapping, midline_width);
 3. every config over all sets: geometric means of its RMSE and time ratios
-   to trilinear and its place on their Pareto front (the scene is a set of
-   its own with --scene blender only, the analytic view being the
-   grazing_plane set);
+   to trilinear, its place on their Pareto front, and the front's config
+   with the smallest product of the two (how ``preset="best"`` was chosen;
+   the scene is a set of its own with --scene blender only, the analytic
+   view being the grazing_plane set);
 4. the near-field staircase: RMSE against ``reference`` on the scene's
    pixels whose centre lies within one texel (of the pixel's trilinear
    level) of a checker edge, at levels 0-1, for trilinear, ffm,
-   ffm_adaptive and the candidates.
+   ffm_adaptive, ``preset="best"`` and the candidates.
 
     python benchmarks/adaptive_policy.py [--scene auto|blender|analytic] [--size 600]
         [--footprints 20000] [--repeats 3] [--json out.json]
@@ -64,9 +65,10 @@ COST_CONFIGS = [
     ("ffm M=16", "ffm", {}),
     *[(f"adaptive iso={iso:g} two>{tw:g}", "ffm_adaptive", {"isotropy_limit": iso, "two_window_limit": tw})
       for iso, tw in ((2.0, 1.0), (4.0, 1.0), (8.0, 16.0), (12.0, 1.0), (12.0, 24.0), (16.0, 24.0), (32.0, 24.0))],
+    ("preset=best", "ffm_adaptive", {"preset": "best"}),
 ]
 
-# Candidates for a preset: every combination of the options that
+# Candidates for the "best" preset: every combination of the options that
 # trade error for cost beyond the paper's (M stays the caller's budget).
 CANDIDATES = [
     (f"iso={iso:g} two>{tw:g} {snap[0].upper()} midline<{mw:g}", "ffm_adaptive",
@@ -268,6 +270,13 @@ def main():
     print("|---|---:|---:|---|")
     for r in front:
         print(f"| {r['config']} | {r['rmse_ratio']:.3f} | {r['time_ratio']:.2f} | {'yes' if r['front'] else ''} |")
+    # The rule preset="best" was chosen by: on the front, the smallest product of
+    # the two ratios (the best error for its cost, on a log scale).
+    pick = min((r for r in front if r["front"]), key=lambda r: r["rmse_ratio"] * r["time_ratio"])
+    print(f"\nOn the front, smallest RMSE ratio x time ratio: {pick['config']} "
+          f"({pick['rmse_ratio'] * pick['time_ratio']:.3f}). FilterOptions.preset \"best\" is the candidate that "
+          "came out on the front, and first or close to it by this product, in repeated runs.\n")
+
     st = staircase(mip, quads, COST_CONFIGS + CANDIDATES)
     out["staircase"] = st
     print(f"\n## Near-field staircase: {st['pixels']:,} scene pixels within a texel of a checker edge, "

@@ -239,6 +239,7 @@ PYBIND11_MODULE(_native, m) {
     bind_enum<Collapsed>(m, "Collapsed", kCollapsedNames);
     bind_enum<ExactWindow>(m, "ExactWindow", kExactWindowNames);
     bind_enum<Weights>(m, "Weights", kWeightsNames);
+    bind_enum<Preset>(m, "Preset", kPresetNames);
     py::enum_<FilterPath>(m, "FilterPath")
         .value("NEAREST", FilterPath::Nearest)
         .value("BILINEAR", FilterPath::Bilinear)

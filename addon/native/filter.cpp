@@ -117,8 +117,9 @@ int batch_workers(int64_t n, Mode mode, int threads) {
     return static_cast<int>(std::clamp<int64_t>(n / per_worker, 1, worker_count(threads)));
 }
 
-void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& opt,
+void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& given,
                   const FilterOutput& out) {
+    const FilterOptions opt = with_preset(given);
     // Level 0 is all that these modes read; the others need the pyramid.
     const bool level0_only = opt.mode == Mode::Nearest || opt.mode == Mode::Bilinear ||
                              opt.mode == Mode::Reference || opt.mode == Mode::Supersample;

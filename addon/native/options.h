@@ -87,6 +87,13 @@ enum class FilterPath : uint8_t {
     Invalid = 255,       // a corner is not finite: colour 0, level 0, no texels
 };
 
+// Named combinations of ffm_adaptive's fields (FilterOptions::preset).
+enum class Preset : uint8_t {
+    None,  // the fields as given (their defaults: the paper's policy, Fig. 9's distribution)
+    Best,  // the combination benchmarks/adaptive_policy.py measured best: see with_preset()
+};
+inline constexpr const char* kPresetNames[] = {"none", "best"};
+
 // ---- Integer choices and bounds -----------------------------------------------------
 
 // An int field's allowed values where they are a set rather than a range.
@@ -130,6 +137,11 @@ inline constexpr double kUnbounded = std::numeric_limits<double>::quiet_NaN();
       "times its area (as isotropy_limit measures it) is tried with two windows; at most "      \
       "isotropy_limit: every distorted one. A ratio, no unit; the default gives the "           \
       "paper's share of two-window pixels (about 3%).")                                         \
+    X(Preset, preset, Preset::None, kUnbounded, kUnbounded, kAnyInt,                            \
+      "ffm_adaptive: none, the fields as given; best, the combination measured best by "        \
+      "benchmarks/adaptive_policy.py (the Pareto front of RMSE and time on the standard sets "  \
+      "and the demo scene), which sets isotropy_limit 1.5, two_window_limit 16, snapping "      \
+      "midpoint and midline_width 1 whatever they are given as.")                               \
     X(Collapsed, collapsed, Collapsed::Midline, kUnbounded, kUnbounded, kAnyInt,                \
       "ffm, ffm_adaptive: what to do where snapping leaves a footprint no area "                \
       "(FilterPath.FFM_COLLAPSED): midline, the width-weighted mean along the unsnapped "       \
@@ -159,5 +171,17 @@ struct FilterOptions {
     FFMIP_FILTER_OPTION_FIELDS(FFMIP_DECLARE_FIELD)
 #undef FFMIP_DECLARE_FIELD
 };
+
+// The options a filter call runs with: opt with its preset's fields set
+// (ffm_adaptive only; any other mode ignores the preset).
+inline FilterOptions with_preset(FilterOptions opt) {
+    if (opt.mode == Mode::FFMAdaptive && opt.preset == Preset::Best) {
+        opt.isotropy_limit = 1.5;
+        opt.two_window_limit = 16.0;
+        opt.snapping = Snapping::Midpoint;
+        opt.midline_width = 1.0;
+    }
+    return opt;
+}
 
 }  // namespace ffmip

@@ -1,6 +1,6 @@
-"""benchmarks/adaptive_policy.py and the near-field staircase: on the demo's
-view ffm draws steps on the near checker edges (the issue's staircase) that
-ffm_adaptive's defaults leave to trilinear."""
+"""ffm_adaptive's preset="best" and benchmarks/adaptive_policy.py: the preset
+is its documented fields, and on the demo's view it draws the near-field
+checker edges no worse than ffm (the staircase the issue saw) and trilinear."""
 
 from __future__ import annotations
 
@@ -19,6 +19,10 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import adaptive_policy  # noqa: E402
 
+# FilterOptions.preset's doc in options.h names these values.
+BEST = {"isotropy_limit": 1.5, "two_window_limit": 16.0, "snapping": "midpoint", "midline_width": 1.0}
+
+
 @pytest.fixture(scope="module")
 def view():
     mip = ffmip.MipMap(synthetic.checkerboard(adaptive_policy.TEXTURE, adaptive_policy.SQUARES))
@@ -30,15 +34,34 @@ def _same(a, b):
     return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in ("colors", "level", "texels", "path"))
 
 
+def test_best_is_its_documented_fields_whatever_they_are_given_as(view):
+    mip, quads = view
+    best = ffmip.filter(mip, quads, "ffm_adaptive", preset="best")
+    assert _same(best, ffmip.filter(mip, quads, "ffm_adaptive", **BEST))
+    assert _same(best, ffmip.filter(mip, quads, "ffm_adaptive", preset="best", isotropy_limit=30.0, midline_width=0.0,
+                                     snapping="integer", two_window_limit=1.0))
+    assert not _same(best, ffmip.filter(mip, quads, "ffm_adaptive"))
+    for doc_value in ("isotropy_limit 1.5", "two_window_limit 16", "snapping midpoint", "midline_width 1 "):
+        assert doc_value in ffmip.FilterOptions.__dataclass_fields__["preset"].metadata["doc"]
+
+
+def test_other_modes_ignore_the_preset(view):
+    mip, quads = view
+    for mode in ("ffm", "trilinear"):
+        assert _same(ffmip.filter(mip, quads[:5000], mode, preset="best"), ffmip.filter(mip, quads[:5000], mode))
+
+
 def test_near_field_staircase(view):
     mip, quads = view
-    configs = [("trilinear", "trilinear", {}), ("ffm", "ffm", {}), ("ffm_adaptive", "ffm_adaptive", {})]
+    configs = [("trilinear", "trilinear", {}), ("ffm", "ffm", {}), ("ffm_adaptive", "ffm_adaptive", {}),
+               ("best", "ffm_adaptive", {"preset": "best"})]
     st = adaptive_policy.staircase(mip, quads, configs)
     assert st["pixels"] > 1000
     # ffm's snapping draws steps on the edges that trilinear blurs smoothly
     assert st["ffm"] > 1.1 * st["trilinear"]
-    # the paper's policy sends those pixels to trilinear
+    # the paper's policy sends those pixels to trilinear; the preset filters them better still
     assert st["ffm_adaptive"] <= st["trilinear"] * 1.001
+    assert st["best"] < st["ffm"] and st["best"] < st["trilinear"]
 
 
 def test_benchmark_runs_and_reports_the_sweep(tmp_path):
@@ -51,7 +74,7 @@ def test_benchmark_runs_and_reports_the_sweep(tmp_path):
     d = json.loads(out.read_text())
     assert len(d["sweep"]) == len(adaptive_policy.ISOTROPY_LIMITS) * len(adaptive_policy.TWO_WINDOW_LIMITS)
     assert set(d["costs"]) == {"isotropic", "aniso_4", "aniso_16", "grazing_plane"}
-    assert {r["config"] for r in d["pareto"]} >= {"trilinear", "ffm M=16"}
+    assert {r["config"] for r in d["pareto"]} >= {"trilinear", "ffm M=16", "preset=best"}
 
 
 def test_distribution_groups_every_path():

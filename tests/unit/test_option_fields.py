@@ -14,6 +14,7 @@ ENUMS = {
     "collapsed": _native.Collapsed,
     "exact_window": _native.ExactWindow,
     "weights": _native.Weights,
+    "preset": _native.Preset,
 }
 KINDS = {"enum", "int", "float", "bool"}
 
@@ -30,7 +31,7 @@ def fields() -> list[dict]:
 
 def test_fields_are_the_bound_attributes_in_struct_order():
     assert [f["name"] for f in fields()] == bound_attributes()
-    assert len(fields()) == 14
+    assert len(fields()) == 15
 
 
 def test_every_field_has_its_keys_and_a_doc():
