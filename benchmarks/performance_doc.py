@@ -35,9 +35,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
-# bpy logs colour management lines ("00:00.118  color_management | ...") to
-# stdout; they are not the benchmark's output.
-BPY_LOG = re.compile(r"^\d\d:\d\d\.\d{3}\s")
+# bpy logs colour management lines ("00:00.118  color_management | ...") and
+# operator reports ("Info: Saved as ...") to stdout; they are not the
+# benchmark's output.
+BPY_LOG = re.compile(r"^(\d\d:\d\d\.\d{3}\s|Info: )")
 
 
 @dataclass(frozen=True)
