@@ -133,10 +133,14 @@ def summary_table(res) -> str:
     if st:
         d = st[-1]["path_distribution"]
         n = max(d["pixels_filtered"], 1)
+        # "other": the paths beyond the paper's table, by name (collapsed, level fallback, ...).
+        named = ("TRILINEAR", "BILINEAR", "FFM", "FFM_TWO_WINDOWS")
+        others = ", ".join(f"{name.lower()} {100 * count / n:.1f}%"
+                           for name, count in sorted(st[-1]["paths"].items()) if name not in named)
         lines += ["", f"ffm_adaptive paths over {d['pixels_filtered']} pixels: "
                   f"trilinear {100 * d['trilinear'] / n:.1f}%, bilinear {100 * d['bilinear'] / n:.1f}%, "
                   f"FFM (M texels) {100 * d['ffm'] / n:.1f}%, two windows (up to 2M) {100 * d['ffm_two_windows'] / n:.1f}%, "
-                  f"other {100 * d['other'] / n:.1f}%"]
+                  f"other {100 * d['other'] / n:.1f}%" + (f" ({others})" if others else "")]
     return "\n".join(lines) + "\n"
 
 

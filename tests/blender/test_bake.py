@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -184,6 +185,11 @@ def test_demo_command(scenes, tmp_path, capsys):
     ref_line = next(l for l in text.splitlines() if l.startswith("reference "))
     assert ref_line.split()[-1] == "0.00000"
     assert "ffm_adaptive paths over" in text
+    # The "other" share is broken down by path name, and the parts add up to it.
+    line = next(l for l in text.splitlines() if l.startswith("ffm_adaptive paths over"))
+    m = re.search(r"other ([\d.]+)%(?: \((.*)\))?$", line)
+    parts = [float(p.rsplit(" ", 1)[1].rstrip("%")) for p in m.group(2).split(", ")] if m.group(2) else []
+    assert abs(sum(parts) - float(m.group(1))) < 0.05 * max(len(parts), 1)
     assert text in capsys.readouterr().out
 
 

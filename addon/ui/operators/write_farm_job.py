@@ -26,7 +26,8 @@ class FFMIP_OT_write_farm_job(bpy.types.Operator):
         try:
             if not bpy.data.filepath:
                 raise BakeError("save the .blend first: the farm opens it from disk")
-            if bpy.data.is_dirty:
+            # Background bpy 4.x reports every file as dirty, saved or not; the check is the GUI's.
+            if bpy.data.is_dirty and not bpy.app.background:
                 raise BakeError("save the .blend first: the farm bakes the file as saved, not these unsaved changes")
             kw = scene.ffmip.bake_kwargs(context)
             frames = kw["frames"] or [scene.frame_current]
