@@ -2,11 +2,25 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 
 import ffmip
 
 ALL_MODES = tuple(ffmip.MODES)
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+
+
+def run_benchmark(script: str, *args: str) -> subprocess.CompletedProcess:
+    """Runs ``benchmarks/<script>`` with ``args`` in this interpreter and
+    asserts it exits 0 (showing the end of its stderr if not)."""
+    run = subprocess.run([sys.executable, str(BENCHMARKS / script), *args], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    return run
 
 
 def random_texture(h: int, w: int, c: int, seed: int = 0) -> np.ndarray:

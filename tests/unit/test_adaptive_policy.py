@@ -5,7 +5,6 @@ checker edges no worse than ffm (the staircase the issue saw) and trilinear."""
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import pytest
 
 import ffmip
 from ffmip import synthetic
+from helpers import run_benchmark
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -66,10 +66,8 @@ def test_near_field_staircase(view):
 
 def test_benchmark_runs_and_reports_the_sweep(tmp_path):
     out = tmp_path / "adaptive.json"
-    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "adaptive_policy.py"), "--scene", "analytic",
-                          "--size", "48", "--footprints", "100", "--repeats", "1", "--json", str(out)],
-                         capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-2000:]
+    run = run_benchmark("adaptive_policy.py", "--scene", "analytic", "--size", "48", "--footprints", "100",
+                        "--repeats", "1", "--json", str(out))
     assert "Paper (Fig. 9): 275,334 pixels" in run.stdout and "Near-field staircase" in run.stdout
     d = json.loads(out.read_text())
     assert len(d["sweep"]) == len(adaptive_policy.ISOTROPY_LIMITS) * len(adaptive_policy.TWO_WINDOW_LIMITS)

@@ -14,16 +14,15 @@ import numpy as np
 import pytest
 
 from ffmip import metrics
+from helpers import run_benchmark
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_filter_modes_benchmark_runs_and_reports_every_target(tmp_path):
     out = tmp_path / "bench.json"
-    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "filter_modes.py"), "--repeats", "1",
-                          "--footprints", "200", "--size", "64", "--plane", "48", "--json", str(out)],
-                         capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-2000:]
+    run = run_benchmark("filter_modes.py", "--repeats", "1", "--footprints", "200", "--size", "64", "--plane",
+                        "48", "--json", str(out))
     results = json.loads(out.read_text())
     assert set(results) == {"checkerboard", "value_noise"}
     rows = results["value_noise"]["grazing_plane"]["rows"]
@@ -59,9 +58,7 @@ def test_performance_doc_quick_run_writes_every_section(tmp_path):
     finally:
         sys.path.pop(0)
     out = tmp_path / "performance.md"
-    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "performance_doc.py"), "--quick", "--out", str(out)],
-                         capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-2000:]
+    run_benchmark("performance_doc.py", "--quick", "--out", str(out))
     text = out.read_text()
     assert text.startswith("# Performance\n")
     assert "./run perfdoc --quick" in text and "- commit: `" in text and "- machine: " in text
@@ -115,10 +112,7 @@ def test_both_timing_orders_time_every_config_on_one_and_all_threads(monkeypatch
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="huge pages are requested on Linux only")
 def test_huge_pages_benchmark_runs():
-    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "huge_pages.py"), "--size", "512",
-                          "--footprints", "100", "--repeats", "1", "--rounds", "1"],
-                         capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-2000:]
+    run = run_benchmark("huge_pages.py", "--size", "512", "--footprints", "100", "--repeats", "1", "--rounds", "1")
     rows = [line for line in run.stdout.splitlines() if line.startswith("| ffm") or line.startswith("| trilinear")]
     assert len(rows) == 9, run.stdout
 
