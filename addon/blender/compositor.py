@@ -157,7 +157,7 @@ def _translate(tree, image, offset):
     return node.outputs[0]
 
 
-def _composite_input(scene, tree):
+def _composite_input(tree):
     """The socket that is the render's result."""
     if _BLENDER_5:
         tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
@@ -288,7 +288,7 @@ def build_comparison(bake_dir, modes, *, frame: int, reference: str = "reference
         sheet = _over(tree, sheet, _translate(tree, sources[m], layout.offset(column, 0)))
         if m in heats:
             sheet = _over(tree, sheet, _translate(tree, heats[m], layout.offset(column, 1)))
-    tree.links.new(sheet, _composite_input(scene, tree))
+    tree.links.new(sheet, _composite_input(tree))
 
     panels = {m: sources[m] for m in modes}
     panels.update({f"heat_{m}": h for m, h in heats.items()})

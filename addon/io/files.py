@@ -108,20 +108,26 @@ def write_exr(path, image: np.ndarray) -> Path:
     return _write_image(path, img[::-1], "float", {"compression": "zip", "DateTime": ""})
 
 
+def _srgb_bytes(image: np.ndarray, colour: ColourConfig, channels: int) -> np.ndarray:
+    """Scene-linear ``image`` (H, W, 4), row 0 at the bottom, as uint8, top
+    row first: colour encoded to sRGB through OCIO, alpha (channels 4) as
+    given. Quantised by an ImageBuf: the same rounding as handing
+    ImageOutput floats, without its slower float-to-8-bit path."""
+    img = _rgba(image).astype(np.float32, copy=False)
+    out = np.empty(img.shape[:2] + (channels,), np.float32)
+    out[..., :3] = colour.from_scene_linear(img[..., :3], "sRGB")
+    if channels == 4:
+        out[..., 3] = img[..., 3]
+    return oiio.ImageBuf(np.ascontiguousarray(out[::-1])).get_pixels(oiio.UINT8)
+
+
 def write_png(path, image: np.ndarray, colour: ColourConfig | None = None) -> Path:
     """Writes scene-linear ``image`` (H, W, 4), row 0 at the bottom, as an
     8-bit RGBA PNG preview: colour encoded to sRGB through OCIO
     (``colour``: the config; None for OpenImageIO's built-in one), then
     clipped to [0, 1] and rounded to 8 bits by OpenImageIO; alpha as given,
     not premultiplied into the colour. Returns the path."""
-    img = _rgba(image).astype(np.float32, copy=False)
-    colour = colour or builtin_config()
-    out = np.empty(img.shape, np.float32)
-    out[..., :3] = colour.from_scene_linear(img[..., :3], "sRGB")
-    out[..., 3] = img[..., 3]
-    # Quantised by an ImageBuf before writing: the same rounding as handing ImageOutput floats, without
-    # its slower float-to-8-bit path.
-    quantised = oiio.ImageBuf(np.ascontiguousarray(out[::-1])).get_pixels(oiio.UINT8)
+    quantised = _srgb_bytes(image, colour or builtin_config(), 4)
     return _write_image(path, quantised, "uint8", {"oiio:UnassociatedAlpha": 1})
 
 
@@ -139,8 +145,7 @@ def write_gif(path, frames: list[np.ndarray], fps: float, colour: ColourConfig |
     for img in frames:
         if _rgba(img).shape != shape:
             raise ValueError(f"every frame must be {shape}, got {img.shape}")
-        rgb = colour.from_scene_linear(np.asarray(img, np.float32)[..., :3], "sRGB")
-        encoded.append(oiio.ImageBuf(np.ascontiguousarray(rgb[::-1])).get_pixels(oiio.UINT8))
+        encoded.append(_srgb_bytes(img, colour, 3))
     spec = oiio.ImageSpec(shape[1], shape[0], 3, "uint8")
     spec.attribute("FramesPerSecond", oiio.TypeDesc("rational"), [int(round(fps * 1000)), 1000])
     spec.attribute("oiio:LoopCount", 0)

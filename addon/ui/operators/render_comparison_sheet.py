@@ -7,7 +7,7 @@ from pathlib import Path
 
 import bpy
 
-from ...errors import BakeError, Error
+from ...errors import Error
 
 
 class FFMIP_OT_render_comparison_sheet(bpy.types.Operator):
