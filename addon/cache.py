@@ -78,6 +78,7 @@ def table_cache_stats() -> dict:
 
 
 def clear_table_memory() -> None:
-    """Drops the in-memory tables (the disk cache stays). Call it only while no
-    filter call is running."""
+    """Drops the cache's in-memory tables (the disk cache stays). Safe at any
+    time, from any thread: a filter call running meanwhile holds the tables it
+    uses until it returns, and the next call loads or builds them again."""
     _native.clear_table_memory()

@@ -185,10 +185,12 @@ TableSpec spec_of(int M, Snapping snapping, int a, int b) {
 py::array table_weights(int M, Snapping snapping, int a, int b, bool bytes, bool cached) {
     const TableSpec spec = spec_of(M, snapping, a, b);
     std::unique_ptr<WeightTable> fresh;
+    std::shared_ptr<const WeightTable> held;  // keeps a cached table alive while it is copied
     const WeightTable* t;
     if (cached) {
         py::gil_scoped_release release;
-        t = &TableCache::instance().get(spec);
+        held = TableCache::instance().get(spec);
+        t = held.get();
     } else {
         py::gil_scoped_release release;
         fresh = std::make_unique<WeightTable>(build_table(spec));

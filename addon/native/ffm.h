@@ -19,6 +19,8 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include "footprint.h"
@@ -31,7 +33,8 @@
 namespace ffmip {
 
 // Holds the tables one batch uses, resolved from the process-wide cache the
-// first time a pixel needs each shape; shared by the batch's threads.
+// first time a pixel needs each shape and kept until the batch ends; shared by
+// the batch's threads.
 class FFMFilter {
   public:
     FFMFilter(const MipMap& mip, const FilterOptions& opt);
@@ -98,7 +101,12 @@ class FFMFilter {
     };
     std::vector<Shape> shapes_;
     std::vector<Vec2> level_scale_;  // level-l texels per level-0 texel, per axis
+    // The batch's tables: held_ owns each (a reference taken from the cache, so
+    // that clearing the cache mid-batch frees nothing this batch reads), and
+    // tables_ is the lock-free view the pixels read once it is set.
     std::atomic<const WeightTable*> tables_[8] = {};
+    std::shared_ptr<const WeightTable> held_[8];
+    std::mutex held_mutex_;  // guards held_'s first assignment
 };
 
 }  // namespace ffmip

@@ -155,17 +155,21 @@ bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, con
 
 const WeightTable& FFMFilter::table(int shape) {
     FFMIP_DCHECK(shape >= 0 && shape < static_cast<int>(shapes_.size()));
-    const WeightTable* t = tables_[shape].load(std::memory_order_acquire);
-    if (!t) {
-        TableSpec spec;
-        spec.M = opt_.M;
-        spec.snapping = opt_.snapping;
-        spec.a = shapes_[shape].a;
-        spec.b = shapes_[shape].b;
-        t = &TableCache::instance().get(spec);
-        tables_[shape].store(t, std::memory_order_release);
+    if (const WeightTable* t = tables_[shape].load(std::memory_order_acquire)) return *t;
+    TableSpec spec;
+    spec.M = opt_.M;
+    spec.snapping = opt_.snapping;
+    spec.a = shapes_[shape].a;
+    spec.b = shapes_[shape].b;
+    std::shared_ptr<const WeightTable> t = TableCache::instance().get(spec);
+    // Two threads may both have fetched it (the same table, or equal ones if
+    // the cache was cleared in between): the first kept serves the batch.
+    std::lock_guard<std::mutex> lock(held_mutex_);
+    if (!held_[shape]) {
+        held_[shape] = std::move(t);
+        tables_[shape].store(held_[shape].get(), std::memory_order_release);
     }
-    return *t;
+    return *held_[shape];
 }
 
 Sample FFMFilter::execute(const Plan& p, const Quad& q0) {

@@ -1,15 +1,18 @@
 #include "tables.h"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
-#include <memory>
 #include <mutex>
+#include <new>
 #include <stdexcept>
 #include <tuple>
 
@@ -108,131 +111,173 @@ struct Header {
     uint64_t version_hash, payload_hash;
 };
 
-}  // namespace
+std::string file_for(const std::string& directory, const std::string& version, const TableSpec& s) {
+    char name[96];
+    std::snprintf(name, sizeof name, "ffmip-%s-r%d-M%d-%s-%dx%d.table", version.c_str(), kGeneratorRevision, s.M,
+                  s.snapping == Snapping::Midpoint ? "midpoint" : "integer", s.a, s.b);
+    return (std::filesystem::path(directory) / name).string();
+}
 
-struct TableCache::Impl {
-    std::mutex mutex;
-    std::map<std::tuple<int, int, int, int>, std::unique_ptr<WeightTable>> tables;
-    std::string directory, version;
-    Stats stats;
+Header header_for(const std::string& version, const TableSpec& s, int64_t triangles) {
+    Header h{};
+    std::memcpy(h.magic, kMagic, sizeof kMagic);
+    h.revision = kGeneratorRevision;
+    h.M = s.M, h.snapping = static_cast<int32_t>(s.snapping), h.a = s.a, h.b = s.b;
+    h.triangles = triangles;
+    h.version_hash = fnv1a(version.data(), version.size());
+    return h;
+}
 
-    std::filesystem::path file_for(const TableSpec& s) const {
-        char name[96];
-        std::snprintf(name, sizeof name, "ffmip-%s-r%d-M%d-%s-%dx%d.table", version.c_str(), kGeneratorRevision, s.M,
-                      s.snapping == Snapping::Midpoint ? "midpoint" : "integer", s.a, s.b);
-        return std::filesystem::path(directory) / name;
-    }
+enum class Found { Nothing, Table, Rejected };
 
-    Header header_for(const TableSpec& s, int64_t triangles) const {
-        Header h{};
-        std::memcpy(h.magic, kMagic, sizeof kMagic);
-        h.revision = kGeneratorRevision;
-        h.M = s.M, h.snapping = static_cast<int32_t>(s.snapping), h.a = s.a, h.b = s.b;
-        h.triangles = triangles;
-        h.version_hash = fnv1a(version.data(), version.size());
-        return h;
-    }
+// Loads and verifies; Nothing if no file opens, Rejected on any mismatch.
+Found load(const std::string& path, const std::string& version, const TableSpec& s, WeightTable& out) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return Found::Nothing;
+    const int n = s.positions();
+    const int64_t triangles = static_cast<int64_t>(n) * (n - 1) * (n - 2) / 6;
+    Header want = header_for(version, s, triangles), got{};
+    std::vector<float> weights(static_cast<size_t>(triangles) * s.M);
+    in.read(reinterpret_cast<char*>(&got), sizeof got);
+    in.read(reinterpret_cast<char*>(weights.data()), static_cast<std::streamsize>(weights.size() * sizeof(float)));
+    const bool complete = in.gcount() == static_cast<std::streamsize>(weights.size() * sizeof(float)) &&
+                          in.peek() == std::char_traits<char>::eof();
+    want.payload_hash = got.payload_hash;
+    bool ok = complete && std::memcmp(&want, &got, sizeof want) == 0 &&
+              fnv1a(weights.data(), weights.size() * sizeof(float)) == got.payload_hash;
+    for (size_t k = 0; ok && k < weights.size(); ++k) ok = weights[k] >= 0.f && weights[k] <= 1.f;
+    if (!ok) return Found::Rejected;
+    out.spec = s;
+    out.triangles = triangles;
+    out.weights = std::move(weights);
+    out.byte_weights.resize(out.weights.size());
+    for (size_t k = 0; k < out.weights.size(); ++k)
+        out.byte_weights[k] = static_cast<uint8_t>(std::lround(255.0 * out.weights[k]));
+    return Found::Table;
+}
 
-    // Loads and verifies; false (and the file counted as rejected) on any mismatch.
-    bool load(const TableSpec& s, WeightTable& out) {
-        const auto path = file_for(s);
-        std::ifstream in(path, std::ios::binary);
-        if (!in) return false;
-        const int n = s.positions();
-        const int64_t triangles = static_cast<int64_t>(n) * (n - 1) * (n - 2) / 6;
-        Header want = header_for(s, triangles), got{};
-        std::vector<float> weights(static_cast<size_t>(triangles) * s.M);
-        in.read(reinterpret_cast<char*>(&got), sizeof got);
-        in.read(reinterpret_cast<char*>(weights.data()), static_cast<std::streamsize>(weights.size() * sizeof(float)));
-        const bool complete = in.gcount() == static_cast<std::streamsize>(weights.size() * sizeof(float)) &&
-                              in.peek() == std::char_traits<char>::eof();
-        want.payload_hash = got.payload_hash;
-        bool ok = complete && std::memcmp(&want, &got, sizeof want) == 0 &&
-                  fnv1a(weights.data(), weights.size() * sizeof(float)) == got.payload_hash;
-        for (size_t k = 0; ok && k < weights.size(); ++k) ok = weights[k] >= 0.f && weights[k] <= 1.f;
-        if (!ok) {
-            ++stats.rejected;
+// Writes to a temporary name, then renames; true if the table is in place.
+bool store(const std::string& directory, const std::string& path, const std::string& version, const WeightTable& t) {
+    std::error_code ec;
+    std::filesystem::create_directories(directory, ec);
+    const std::string tmp = path + ".tmp";
+    Header h = header_for(version, t.spec, t.triangles);
+    h.payload_hash = fnv1a(t.weights.data(), t.weights.size() * sizeof(float));
+    {
+        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+        if (!out) return false;  // an unwritable cache only costs a rebuild next time
+        out.write(reinterpret_cast<const char*>(&h), sizeof h);
+        out.write(reinterpret_cast<const char*>(t.weights.data()),
+                  static_cast<std::streamsize>(t.weights.size() * sizeof(float)));
+        if (!out) {
+            out.close();
+            std::filesystem::remove(tmp, ec);
             return false;
         }
-        out.spec = s;
-        out.triangles = triangles;
-        out.weights = std::move(weights);
-        out.byte_weights.resize(out.weights.size());
-        for (size_t k = 0; k < out.weights.size(); ++k)
-            out.byte_weights[k] = static_cast<uint8_t>(std::lround(255.0 * out.weights[k]));
-        ++stats.loaded;
-        return true;
     }
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) std::filesystem::remove(tmp, ec);
+    return !ec;
+}
 
-    void store(const WeightTable& t) {
-        std::error_code ec;
-        std::filesystem::create_directories(directory, ec);
-        const auto path = file_for(t.spec);
-        auto tmp = path;
-        tmp += ".tmp";
-        Header h = header_for(t.spec, t.triangles);
-        h.payload_hash = fnv1a(t.weights.data(), t.weights.size() * sizeof(float));
-        {
-            std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-            if (!out) return;  // an unwritable cache only costs a rebuild next time
-            out.write(reinterpret_cast<const char*>(&h), sizeof h);
-            out.write(reinterpret_cast<const char*>(t.weights.data()),
-                      static_cast<std::streamsize>(t.weights.size() * sizeof(float)));
-            if (!out) {
-                out.close();
-                std::filesystem::remove(tmp, ec);
-                return;
-            }
-        }
-        std::filesystem::rename(tmp, path, ec);
-        if (ec) std::filesystem::remove(tmp, ec);
-        else ++stats.written;
+using Key = std::tuple<int, int, int, int>;
+
+// The cache's state: one object, constructed when the module loads (before any
+// thread can ask for a table), its fork handlers registered just after it.
+struct CacheState {
+    std::mutex mutex;                  // guards all below; never held while a table is built or on disk
+    std::condition_variable settled;   // a build ended (a table is in, or its builder threw)
+    struct Slot {
+        std::shared_ptr<const WeightTable> table;
+        bool building = false;  // a thread is building or loading it: wait for that one
+    };
+    std::map<Key, Slot> slots;
+    std::string directory, version;
+    TableCache::Stats stats;
+
+    // In the child of a fork, whose only thread is the one that forked: the
+    // mutex (taken for the fork by the prepare handler, so the state is
+    // consistent) and the condition variable (which may record waiters among
+    // the parent's other threads) are replaced by fresh ones, and the builds
+    // of threads the child does not have are forgotten, for it to redo.
+    void reset_in_child() {
+        new (&mutex) std::mutex;
+        new (&settled) std::condition_variable;
+        for (auto it = slots.begin(); it != slots.end();) it = it->second.building ? slots.erase(it) : std::next(it);
     }
 };
 
+CacheState cache;
+
+[[maybe_unused]] const int fork_handlers = pthread_atfork([] { cache.mutex.lock(); }, [] { cache.mutex.unlock(); },
+                                                          [] { cache.reset_in_child(); });
+
+}  // namespace
+
 TableCache& TableCache::instance() {
-    static TableCache cache;
-    return cache;
+    static TableCache instance;
+    return instance;
 }
 
-TableCache::Impl& TableCache::impl() {
-    static Impl impl;
-    return impl;
-}
-
-const WeightTable& TableCache::get(const TableSpec& spec) {
-    Impl& im = impl();
-    std::lock_guard<std::mutex> lock(im.mutex);
-    auto key = std::make_tuple(spec.M, static_cast<int>(spec.snapping), spec.a, spec.b);
-    auto it = im.tables.find(key);
-    if (it != im.tables.end()) return *it->second;
-    auto table = std::make_unique<WeightTable>();
-    const bool use_disk = !im.directory.empty();
-    if (!use_disk || !im.load(spec, *table)) {
-        *table = build_table(spec);
-        ++im.stats.built;
-        if (use_disk) im.store(*table);
+std::shared_ptr<const WeightTable> TableCache::get(const TableSpec& spec) {
+    const Key key{spec.M, static_cast<int>(spec.snapping), spec.a, spec.b};
+    std::unique_lock<std::mutex> lock(cache.mutex);
+    for (;;) {
+        const CacheState::Slot& slot = cache.slots[key];
+        if (slot.table) return slot.table;
+        if (!slot.building) break;
+        cache.settled.wait(lock);
     }
-    return *im.tables.emplace(key, std::move(table)).first->second;
+    cache.slots[key].building = true;
+    const std::string directory = cache.directory, version = cache.version;
+    const std::string path = directory.empty() ? std::string() : file_for(directory, version, spec);
+    const bool use_disk = !path.empty();
+    lock.unlock();
+
+    Found found = Found::Nothing;
+    bool stored = false;
+    std::shared_ptr<WeightTable> table;
+    try {
+        table = std::make_shared<WeightTable>();
+        if (use_disk) found = load(path, version, spec, *table);
+        if (found != Found::Table) {
+            *table = build_table(spec);
+            if (use_disk) stored = store(directory, path, version, *table);
+        }
+    } catch (...) {
+        lock.lock();
+        cache.slots[key].building = false;
+        cache.settled.notify_all();
+        throw;
+    }
+
+    lock.lock();
+    if (found == Found::Table) ++cache.stats.loaded;
+    else ++cache.stats.built;
+    if (found == Found::Rejected) ++cache.stats.rejected;
+    if (stored) ++cache.stats.written;
+    CacheState::Slot& slot = cache.slots[key];
+    slot.table = table;
+    slot.building = false;
+    cache.settled.notify_all();
+    return table;
 }
 
 void TableCache::set_directory(const std::string& dir, const std::string& version) {
-    Impl& im = impl();
-    std::lock_guard<std::mutex> lock(im.mutex);
-    im.directory = dir;
-    im.version = version;
+    std::lock_guard<std::mutex> lock(cache.mutex);
+    cache.directory = dir;
+    cache.version = version;
 }
 
 void TableCache::clear_memory() {
-    Impl& im = impl();
-    std::lock_guard<std::mutex> lock(im.mutex);
-    im.tables.clear();
+    std::lock_guard<std::mutex> lock(cache.mutex);
+    for (auto it = cache.slots.begin(); it != cache.slots.end();)
+        it = it->second.building ? std::next(it) : cache.slots.erase(it);
 }
 
 TableCache::Stats TableCache::stats() const {
-    Impl& im = const_cast<TableCache*>(this)->impl();
-    std::lock_guard<std::mutex> lock(im.mutex);
-    return im.stats;
+    std::lock_guard<std::mutex> lock(cache.mutex);
+    return cache.stats;
 }
 
 }  // namespace ffmip

@@ -14,8 +14,8 @@
 //    produce (NOTES.md); paper_premise() reports which.
 #pragma once
 
-#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -122,16 +122,33 @@ inline bool paper_holds(const TableSpec& spec, int p, int q, int r) {
 // folder (when one is set) under a name keyed by version and parameters. A file
 // is used only if its header matches and its checksum verifies; anything else is
 // rebuilt and rewritten (to a temporary name, then renamed).
+//
+// Memory: the cache and every filter batch hold tables by reference count, so
+// clear_memory() only drops the cache's references; a batch that is running
+// keeps its tables until it ends.
+//
+// Threads and fork(): the cache's mutex is never held while a table is built,
+// read or written; a table another thread is building is waited for, not
+// built twice. A fork() handler (pthread_atfork) takes the mutex around the
+// fork so that the child inherits a consistent cache, and in the child resets
+// the mutex and condition variable and forgets the builds of threads that the
+// child does not have: the child builds those tables itself.
 class TableCache {
   public:
     static TableCache& instance();
 
-    // The table for spec, built or loaded on first call; thread-safe.
-    const WeightTable& get(const TableSpec& spec);
+    // The table for spec, built or loaded on first call; thread-safe. The
+    // caller holds it for as long as it reads it.
+    std::shared_ptr<const WeightTable> get(const TableSpec& spec);
 
+    // The cache folder ("" keeps tables in memory only) and the package version
+    // that names and stamps its files.
     void set_directory(const std::string& dir, const std::string& version);
+    // Drops the cache's references to its tables (the disk cache stays).
     void clear_memory();
 
+    // Counts since start-up: tables built, loaded from disk, files rejected
+    // (damaged or stale), and written.
     struct Stats {
         int built = 0, loaded = 0, rejected = 0, written = 0;
     };
@@ -139,8 +156,6 @@ class TableCache {
 
   private:
     TableCache() = default;
-    struct Impl;
-    Impl& impl();
 };
 
 }  // namespace ffmip
