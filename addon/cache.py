@@ -4,7 +4,10 @@ A table is built once per process per shape, at a cost that grows steeply
 with M (a weight for every texel and every triangle of snap positions); the
 disk cache keeps them between runs. Files are
 keyed by the package version and the table's parameters and verified by a
-checksum on load; a file that fails is rebuilt, never trusted.
+checksum on load; a file that fails is rebuilt, never trusted. The folder is
+treated as untrusted (it may be shared): links are never followed, only
+regular files are read, and tables are written to a temporary of their own,
+then renamed into place (``tables.h`` has the details).
 
 Importing ffmip chooses no folder: the first call that needs a table takes
 :func:`default_cache_directory` unless :func:`set_cache_directory` came first,
@@ -43,7 +46,8 @@ def default_cache_directory() -> Path | None:
 def set_cache_directory(directory: str | os.PathLike | None) -> None:
     """Use ``directory`` for the table cache from now on; ``None`` or ``""``
     keeps tables in memory only. The folder is created when the first table is
-    written into it.
+    written into it. Calling it again (even with the same folder) also retries
+    table paths found unwritable earlier.
 
     Raises:
         OptionTypeError: ``directory`` is not a str, path or None.
@@ -73,7 +77,10 @@ def choose_default_directory() -> None:
 
 def table_cache_stats() -> dict:
     """Counts since start-up: tables ``built``, ``loaded`` from disk, files
-    ``rejected`` (damaged or stale, then rebuilt) and ``written``."""
+    ``rejected`` (damaged, stale, a link or not a regular file: then rebuilt
+    and written over; a path that cannot be written over, such as a directory,
+    counts once and is reported once on stderr, and that table stays in memory
+    only) and ``written``."""
     return dict(_native.table_cache_stats())
 
 

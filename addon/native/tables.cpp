@@ -1,18 +1,23 @@
 #include "tables.h"
 
+#include <fcntl.h>
 #include <pthread.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iterator>
 #include <map>
 #include <mutex>
 #include <new>
+#include <random>
+#include <set>
 #include <stdexcept>
 #include <tuple>
 
@@ -128,23 +133,58 @@ Header header_for(const std::string& version, const TableSpec& s, int64_t triang
     return h;
 }
 
+// A file descriptor, closed when it goes out of scope.
+struct Fd {
+    int fd;
+    explicit Fd(int f) : fd(f) {}
+    Fd(const Fd&) = delete;
+    Fd& operator=(const Fd&) = delete;
+    ~Fd() {
+        if (fd >= 0) ::close(fd);
+    }
+};
+
+// Moves exactly size bytes through io (::read or ::write), retried after a
+// signal or a short transfer; false on an error or an early end of file.
+template <class Byte, class Io>
+bool transfer_all(Io io, int fd, Byte* p, size_t size) {
+    while (size > 0) {
+        const ssize_t moved = io(fd, p, size);
+        if (moved < 0 && errno == EINTR) continue;
+        if (moved <= 0) return false;
+        p += moved, size -= static_cast<size_t>(moved);
+    }
+    return true;
+}
+
+bool read_all(int fd, void* data, size_t size) { return transfer_all(::read, fd, static_cast<char*>(data), size); }
+
+bool write_all(int fd, const void* data, size_t size) {
+    return transfer_all(::write, fd, static_cast<const char*>(data), size);
+}
+
 enum class Found { Nothing, Table, Rejected };
 
-// Loads and verifies; Nothing if no file opens, Rejected on any mismatch.
+// The table at path, into out: Table if it is a regular file (not a link) of
+// exactly the expected size whose header matches, whose checksum verifies and
+// whose weights lie in [0, 1]; Nothing if no file is there (or the folder is
+// not one); Rejected for anything else. Never blocks on a FIFO or a device,
+// and reads nothing from a file of the wrong size.
 Found load(const std::string& path, const std::string& version, const TableSpec& s, WeightTable& out) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return Found::Nothing;
+    const Fd in(::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOFOLLOW | O_CLOEXEC));
+    if (in.fd < 0) return errno == ENOENT || errno == ENOTDIR ? Found::Nothing : Found::Rejected;
+    struct stat st {};
     const int n = s.positions();
     const int64_t triangles = static_cast<int64_t>(n) * (n - 1) * (n - 2) / 6;
+    const size_t payload = static_cast<size_t>(triangles) * s.M * sizeof(float);
+    if (::fstat(in.fd, &st) != 0 || !S_ISREG(st.st_mode) ||
+        static_cast<uint64_t>(st.st_size) != sizeof(Header) + payload)
+        return Found::Rejected;
     Header want = header_for(version, s, triangles), got{};
-    std::vector<float> weights(static_cast<size_t>(triangles) * s.M);
-    in.read(reinterpret_cast<char*>(&got), sizeof got);
-    in.read(reinterpret_cast<char*>(weights.data()), static_cast<std::streamsize>(weights.size() * sizeof(float)));
-    const bool complete = in.gcount() == static_cast<std::streamsize>(weights.size() * sizeof(float)) &&
-                          in.peek() == std::char_traits<char>::eof();
+    std::vector<float> weights(payload / sizeof(float));
+    if (!read_all(in.fd, &got, sizeof got) || !read_all(in.fd, weights.data(), payload)) return Found::Rejected;
     want.payload_hash = got.payload_hash;
-    bool ok = complete && std::memcmp(&want, &got, sizeof want) == 0 &&
-              fnv1a(weights.data(), weights.size() * sizeof(float)) == got.payload_hash;
+    bool ok = std::memcmp(&want, &got, sizeof want) == 0 && fnv1a(weights.data(), payload) == got.payload_hash;
     for (size_t k = 0; ok && k < weights.size(); ++k) ok = weights[k] >= 0.f && weights[k] <= 1.f;
     if (!ok) return Found::Rejected;
     out.spec = s;
@@ -156,28 +196,46 @@ Found load(const std::string& path, const std::string& version, const TableSpec&
     return Found::Table;
 }
 
-// Writes to a temporary name, then renames; true if the table is in place.
-bool store(const std::string& directory, const std::string& path, const std::string& version, const WeightTable& t) {
+// How store() ended: Written; Failed (the folder is unwritable or the disk
+// full: the next process tries again); or Unreplaceable, with rename()'s errno,
+// when the table was written but could not take the path (a directory stands
+// there, or a file the folder's sticky bit protects).
+struct Stored {
+    enum { Written, Failed, Unreplaceable } outcome;
+    int error;
+};
+
+// A temporary name beside path that no one can have planted anything at in
+// advance: the process id and 64 random bits.
+std::string temporary_for(const std::string& path) {
+    std::random_device device;
+    const uint64_t bits = (static_cast<uint64_t>(device()) << 32) ^ device();
+    char tail[48];
+    std::snprintf(tail, sizeof tail, ".%ld.%016llx.tmp", static_cast<long>(::getpid()),
+                  static_cast<unsigned long long>(bits));
+    return path + tail;
+}
+
+// Writes t to a temporary created exclusively (O_EXCL: never an existing file,
+// never through a link), flushes it to disk, and renames it over path (rename
+// replaces a link or a FIFO standing there, never what a link points to).
+Stored store(const std::string& directory, const std::string& path, const std::string& version, const WeightTable& t) {
     std::error_code ec;
     std::filesystem::create_directories(directory, ec);
-    const std::string tmp = path + ".tmp";
+    const std::string tmp = temporary_for(path);
     Header h = header_for(version, t.spec, t.triangles);
     h.payload_hash = fnv1a(t.weights.data(), t.weights.size() * sizeof(float));
+    bool ok;
     {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        if (!out) return false;  // an unwritable cache only costs a rebuild next time
-        out.write(reinterpret_cast<const char*>(&h), sizeof h);
-        out.write(reinterpret_cast<const char*>(t.weights.data()),
-                  static_cast<std::streamsize>(t.weights.size() * sizeof(float)));
-        if (!out) {
-            out.close();
-            std::filesystem::remove(tmp, ec);
-            return false;
-        }
+        const Fd out(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644));
+        if (out.fd < 0) return {Stored::Failed, errno};
+        ok = write_all(out.fd, &h, sizeof h) && write_all(out.fd, t.weights.data(), t.weights.size() * sizeof(float)) &&
+             ::fsync(out.fd) == 0;
     }
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) std::filesystem::remove(tmp, ec);
-    return !ec;
+    if (ok && ::rename(tmp.c_str(), path.c_str()) == 0) return {Stored::Written, 0};
+    const int error = errno;
+    ::unlink(tmp.c_str());
+    return {ok ? Stored::Unreplaceable : Stored::Failed, error};
 }
 
 using Key = std::tuple<int, int, int, int>;
@@ -193,6 +251,7 @@ struct CacheState {
     };
     std::map<Key, Slot> slots;
     std::string directory, version;
+    std::set<std::string> unusable;  // paths a table could not be written to: left alone, said once
     TableCache::Stats stats;
 
     // In the child of a fork, whose only thread is the one that forked: the
@@ -231,11 +290,11 @@ std::shared_ptr<const WeightTable> TableCache::get(const TableSpec& spec) {
     cache.slots[key].building = true;
     const std::string directory = cache.directory, version = cache.version;
     const std::string path = directory.empty() ? std::string() : file_for(directory, version, spec);
-    const bool use_disk = !path.empty();
+    const bool use_disk = !path.empty() && !cache.unusable.count(path);
     lock.unlock();
 
     Found found = Found::Nothing;
-    bool stored = false;
+    Stored stored{Stored::Failed, 0};
     std::shared_ptr<WeightTable> table;
     try {
         table = std::make_shared<WeightTable>();
@@ -255,11 +314,16 @@ std::shared_ptr<const WeightTable> TableCache::get(const TableSpec& spec) {
     if (found == Found::Table) ++cache.stats.loaded;
     else ++cache.stats.built;
     if (found == Found::Rejected) ++cache.stats.rejected;
-    if (stored) ++cache.stats.written;
+    if (stored.outcome == Stored::Written) ++cache.stats.written;
+    const bool report = stored.outcome == Stored::Unreplaceable && cache.unusable.insert(path).second;
     CacheState::Slot& slot = cache.slots[key];
     slot.table = table;
     slot.building = false;
     cache.settled.notify_all();
+    lock.unlock();
+    if (report)
+        std::fprintf(stderr, "ffmip: table cache: cannot write %s (%s); that table stays in memory only\n",
+                     path.c_str(), std::strerror(stored.error));
     return table;
 }
 
@@ -267,6 +331,7 @@ void TableCache::set_directory(const std::string& dir, const std::string& versio
     std::lock_guard<std::mutex> lock(cache.mutex);
     cache.directory = dir;
     cache.version = version;
+    cache.unusable.clear();
 }
 
 void TableCache::clear_memory() {

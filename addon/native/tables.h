@@ -119,9 +119,17 @@ inline bool paper_holds(const TableSpec& spec, int p, int q, int r) {
 // ---- Process-wide table cache --------------------------------------------------
 
 // Tables are built on first use, kept in memory, and kept on disk in the cache
-// folder (when one is set) under a name keyed by version and parameters. A file
-// is used only if its header matches and its checksum verifies; anything else is
-// rebuilt and rewritten (to a temporary name, then renamed).
+// folder (when one is set) under a name keyed by version and parameters.
+//
+// The folder is untrusted (a shared cache folder, or one another user can
+// write): a file is opened without following links or blocking, used only if
+// it is a regular file of exactly the expected size whose header matches and
+// whose checksum verifies, and anything else is rebuilt. A table is written to
+// a temporary created exclusively under a name of its own (never through a
+// link planted there), flushed to disk, then renamed into place. A path that
+// cannot be replaced (a directory stands there) is reported once on stderr,
+// counted once as rejected, and left alone for the rest of the process: that
+// table lives in memory only.
 //
 // Memory: the cache and every filter batch hold tables by reference count, so
 // clear_memory() only drops the cache's references; a batch that is running
@@ -142,13 +150,14 @@ class TableCache {
     std::shared_ptr<const WeightTable> get(const TableSpec& spec);
 
     // The cache folder ("" keeps tables in memory only) and the package version
-    // that names and stamps its files.
+    // that names and stamps its files. Forgets which paths were unusable.
     void set_directory(const std::string& dir, const std::string& version);
     // Drops the cache's references to its tables (the disk cache stays).
     void clear_memory();
 
     // Counts since start-up: tables built, loaded from disk, files rejected
-    // (damaged or stale), and written.
+    // (damaged, stale, not a regular file, or a path that cannot be written),
+    // and written.
     struct Stats {
         int built = 0, loaded = 0, rejected = 0, written = 0;
     };

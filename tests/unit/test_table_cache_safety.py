@@ -1,6 +1,8 @@
-"""The table cache under misuse: tables freed while filters run. Each case
-that could crash or hang runs in a subprocess with a timeout, so that it fails
-the test instead of killing or stalling pytest."""
+"""The table cache under misuse and attack: tables freed while filters run,
+and a cache folder someone else can write (a FIFO, links, a directory planted
+where a table goes). Each case that could crash or
+hang runs in a subprocess with a timeout, so that it fails the test instead of
+killing or stalling pytest."""
 
 from __future__ import annotations
 
@@ -10,7 +12,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+import ffmip
+
+from test_table_cache import QUAD, TABLE, _run, cache_dir, mip  # noqa: F401 (cache_dir, mip: fixtures)
 
 UNIT = Path(__file__).resolve().parent
 
@@ -73,3 +80,107 @@ def test_clearing_table_memory_while_filters_run_frees_nothing_in_use():
     assert out["differ"] == []
     # the clears really landed between batches: tables were built again
     assert out["clears"] > 100 and out["built"] > 2 * 4, out
+
+
+# ---- A cache folder others can write -------------------------------------------------
+
+
+def _reference_colors(mip):
+    """QUAD's colours, the table built and written; the memory cleared after."""
+    ffmip.clear_table_memory()
+    r, _ = _run(mip)
+    ffmip.clear_table_memory()
+    return r.colors
+
+
+def _temporaries(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name != TABLE)
+
+
+def test_a_fifo_at_the_table_path_neither_blocks_nor_stays(tmp_path):
+    """Opening a FIFO for reading blocks until a writer comes: the loader must
+    not, and the FIFO is replaced by the table."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    os.mkfifo(cache / TABLE)
+    code = f"""
+import json, numpy as np, ffmip
+mip = ffmip.MipMap(np.random.default_rng(0).random((32, 32, 3)).astype(np.float32))
+ffmip.filter(mip, np.array({QUAD.tolist()!r}), mode="ffm", M=8)
+print(json.dumps(ffmip.table_cache_stats()))
+"""
+    stats = _last_json(_python(code, timeout=60, FFMIP_CACHE_DIR=str(cache)))
+    assert stats == {"built": 1, "loaded": 0, "rejected": 1, "written": 1}
+    assert (cache / TABLE).is_file() and _temporaries(cache) == []
+
+
+def test_a_link_planted_at_the_old_temporary_name_is_never_followed(cache_dir, mip, tmp_path_factory):
+    """The writer once wrote `<table>.tmp` through whatever stood there: a
+    link there made it overwrite the link's target outside the cache."""
+    victim = tmp_path_factory.mktemp("outside") / "victim.txt"
+    victim.write_bytes(b"not the cache's")
+    (cache_dir / (TABLE + ".tmp")).symlink_to(victim)
+    _, d = _run(mip)
+    assert d == {"built": 1, "loaded": 0, "rejected": 0, "written": 1}
+    assert victim.read_bytes() == b"not the cache's"
+    assert (cache_dir / TABLE).is_file() and not (cache_dir / TABLE).is_symlink()
+    assert _temporaries(cache_dir) == [TABLE + ".tmp"]  # the planted link, left alone; no temporary of ours
+
+
+def test_a_link_at_the_table_path_is_refused_and_replaced(cache_dir, mip, tmp_path_factory):
+    """Even a link to a good table is not read through; renaming the new table
+    into place replaces the link, never its target."""
+    colors = _reference_colors(mip)
+    outside = tmp_path_factory.mktemp("outside") / "outside.table"
+    outside.write_bytes((cache_dir / TABLE).read_bytes())
+    good = outside.read_bytes()
+    (cache_dir / TABLE).unlink()
+    (cache_dir / TABLE).symlink_to(outside)
+    r, d = _run(mip)
+    assert d == {"built": 1, "loaded": 0, "rejected": 1, "written": 1}
+    assert np.array_equal(r.colors, colors)
+    assert outside.read_bytes() == good
+    assert not (cache_dir / TABLE).is_symlink() and (cache_dir / TABLE).read_bytes() == good
+
+
+def test_a_directory_at_the_table_path_is_reported_once_then_left_alone(cache_dir, mip, capfd):
+    colors = _reference_colors(mip)
+    (cache_dir / TABLE).unlink()
+    (cache_dir / TABLE).mkdir()
+    capfd.readouterr()
+    r, d = _run(mip)
+    assert d == {"built": 1, "loaded": 0, "rejected": 1, "written": 0}
+    assert np.array_equal(r.colors, colors)
+    message = capfd.readouterr().err
+    assert message.count("ffmip: table cache: cannot write") == 1 and TABLE in message, message
+    # the rest of the session: built in memory, neither read nor written nor said again
+    for _ in range(3):
+        ffmip.clear_table_memory()
+        r, d = _run(mip)
+        assert d == {"built": 1, "loaded": 0, "rejected": 0, "written": 0}
+        assert np.array_equal(r.colors, colors)
+    assert capfd.readouterr().err == ""
+    assert (cache_dir / TABLE).is_dir() and _temporaries(cache_dir) == []
+    # choosing the folder again retries the path: once the directory is gone, the table is written
+    (cache_dir / TABLE).rmdir()
+    ffmip.set_cache_directory(cache_dir)
+    ffmip.clear_table_memory()
+    _, d = _run(mip)
+    assert d == {"built": 1, "loaded": 0, "rejected": 0, "written": 1}
+    assert (cache_dir / TABLE).is_file()
+
+
+def test_an_unwritable_folder_only_costs_rebuilds(cache_dir, mip, tmp_path_factory, capfd):
+    """A folder that cannot be created (its parent is a file: no mode stops
+    root, this does) holds no table: each is built, none is rejected or said."""
+    colors = _reference_colors(mip)
+    assert _temporaries(cache_dir) == []  # writing the table left nothing beside it
+    blocker = tmp_path_factory.mktemp("blocked") / "a-file"
+    blocker.write_bytes(b"")
+    ffmip.set_cache_directory(blocker / "cache")  # cache_dir's teardown restores the session's folder
+    for _ in range(2):
+        ffmip.clear_table_memory()
+        r, d = _run(mip)
+        assert d == {"built": 1, "loaded": 0, "rejected": 0, "written": 0}
+        assert np.array_equal(r.colors, colors)
+    assert "ffmip" not in capfd.readouterr().err
