@@ -31,7 +31,9 @@ _chosen = False
 
 def default_cache_directory() -> Path | None:
     """The user's cache folder for ffmip: ``$FFMIP_CACHE_DIR`` if set (None,
-    memory only, if it is set empty), else
+    memory only, if it is set empty; a relative value is returned as it is and
+    taken against the current directory when the folder is chosen, by the
+    first call that needs a table), else
     ``platformdirs.user_cache_dir("ffmip")`` (``~/.cache/ffmip`` or
     ``$XDG_CACHE_HOME/ffmip`` on Linux, ``~/Library/Caches/ffmip`` on macOS,
     ``%LOCALAPPDATA%\\ffmip\\Cache`` on Windows). Creates nothing."""
@@ -45,9 +47,11 @@ def default_cache_directory() -> Path | None:
 
 def set_cache_directory(directory: str | os.PathLike | None) -> None:
     """Use ``directory`` for the table cache from now on; ``None`` or ``""``
-    keeps tables in memory only. The folder is created when the first table is
-    written into it. Calling it again (even with the same folder) also retries
-    table paths found unwritable earlier.
+    keeps tables in memory only, never the current directory. A relative path
+    is made absolute now, against the current directory, so that later changes
+    of directory do not move the cache. The folder is created when the first
+    table is written into it. Calling it again (even with the same folder)
+    also retries table paths found unwritable earlier.
 
     Raises:
         OptionTypeError: ``directory`` is not a str, path or None.
@@ -61,8 +65,10 @@ def set_cache_directory(directory: str | os.PathLike | None) -> None:
     directory = os.fspath(directory)
     if not isinstance(directory, str):
         raise OptionTypeError(f"directory must be a text path, got {type(directory).__name__}")
-    if directory and os.path.exists(directory) and not os.path.isdir(directory):
-        raise CacheDirectoryError(f"table cache directory {directory!r} is a file, not a folder")
+    if directory:
+        directory = os.path.abspath(directory)
+        if os.path.exists(directory) and not os.path.isdir(directory):
+            raise CacheDirectoryError(f"table cache directory {directory!r} is a file, not a folder")
     _native.set_cache_directory(directory, __version__)
     _chosen = True
 

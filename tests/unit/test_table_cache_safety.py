@@ -1,6 +1,6 @@
 """The table cache under misuse and attack: tables freed while filters run,
 and a cache folder someone else can write (a FIFO, links, a directory planted
-where a table goes). Each case that could crash or
+where a table goes), and relative cache folders. Each case that could crash or
 hang runs in a subprocess with a timeout, so that it fails the test instead of
 killing or stalling pytest."""
 
@@ -184,3 +184,42 @@ def test_an_unwritable_folder_only_costs_rebuilds(cache_dir, mip, tmp_path_facto
         assert d == {"built": 1, "loaded": 0, "rejected": 0, "written": 0}
         assert np.array_equal(r.colors, colors)
     assert "ffmip" not in capfd.readouterr().err
+
+
+# ---- Where the folder is ---------------------------------------------------------------
+
+
+def test_a_relative_cache_folder_is_resolved_when_first_used(tmp_path):
+    """FFMIP_CACHE_DIR=rel is taken against the directory current when the
+    first table is needed (not at import), and stays there after a chdir."""
+    for d in ("at-import", "at-first-table", "later"):
+        (tmp_path / d).mkdir()
+    code = """
+import json, os, numpy as np, ffmip
+mip = ffmip.MipMap(np.zeros((16, 16, 1), np.float32))
+quad = np.array([[[0.1, 0.1], [0.6, 0.15], [0.62, 0.3], [0.1, 0.28]]])
+os.chdir("../at-first-table")
+ffmip.filter(mip, quad, "ffm", M=8)
+os.chdir("../later")
+ffmip.clear_table_memory()
+ffmip.filter(mip, quad, "ffm", M=16)
+print(json.dumps(ffmip.table_cache_stats()))
+"""
+    stats = _last_json(_python(code, timeout=120, cwd=tmp_path / "at-import", FFMIP_CACHE_DIR="rel"))
+    assert stats["written"] == 2
+    assert [p.name for p in tmp_path.rglob("*.table")] and all(
+        p.parent == tmp_path / "at-first-table" / "rel" for p in tmp_path.rglob("*.table"))
+    assert list((tmp_path / "at-import").iterdir()) == [] and list((tmp_path / "later").iterdir()) == []
+
+
+def test_set_cache_directory_makes_a_relative_folder_absolute_at_once(tmp_path, monkeypatch, mip,
+                                                                       _isolated_table_cache):
+    monkeypatch.chdir(tmp_path)
+    ffmip.set_cache_directory("rel")
+    try:
+        monkeypatch.chdir(tmp_path / "..")
+        ffmip.clear_table_memory()
+        _, d = _run(mip)
+    finally:
+        ffmip.set_cache_directory(_isolated_table_cache)
+    assert d["written"] == 1 and (tmp_path / "rel" / TABLE).is_file()
