@@ -16,6 +16,7 @@ or software name is written by either.
 from __future__ import annotations
 
 import os
+import re
 import secrets
 from pathlib import Path
 from typing import Callable
@@ -28,7 +29,20 @@ from .colour import ColourConfig, ColourError, builtin_config
 
 
 class ImageFileError(Error, ValueError):
-    """An image file cannot be read or written; the message names it."""
+    """A file (an image, or the bake's stats.json) cannot be read or written:
+    not an image OpenImageIO reads, no permission, the disk full, a folder
+    where the file should go, ...; the message names the file and why."""
+
+
+_TEMPORARY = re.compile(r"\.(.+)\.[0-9a-f]{8}\.tmp")
+
+
+def temporary_target(name: str) -> str | None:
+    """The name of the file that ``name`` is a temporary of (as the writers
+    here name them: ``.NAME.XXXXXXXX.tmp``), or None if it is not one: what
+    a killed process may leave, for a clean-up to recognise."""
+    m = _TEMPORARY.fullmatch(name)
+    return m.group(1) if m else None
 
 
 def _reserve_temporary(path: Path) -> Path:
@@ -45,18 +59,35 @@ def _reserve_temporary(path: Path) -> Path:
             continue
 
 
+def _write_failed(path: Path, e: OSError) -> ImageFileError:
+    return ImageFileError(f"cannot write {str(path)!r}: {e.strerror or e}")
+
+
 def _replace_atomically(path, write: Callable[[Path], None]) -> Path:
     """Calls ``write(tmp)`` on a temporary file beside ``path``, then renames
     it onto ``path``: readers see the old file or the whole new one, and a
-    failed write leaves no temporary behind."""
+    failed or interrupted write leaves no temporary behind. An operating
+    system error (no permission, the disk full, a file where a folder should
+    be) becomes an :class:`ImageFileError` naming ``path`` and the reason."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _reserve_temporary(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        blocking = next((p for p in reversed(path.parents) if p.exists() and not p.is_dir()), None)
+        if blocking is not None:
+            raise ImageFileError(f"cannot write {str(path)!r}: {str(blocking)!r} is a file, not a folder") from None
+        raise _write_failed(path, e) from None
+    try:
+        tmp = _reserve_temporary(path)
+    except OSError as e:
+        raise _write_failed(path, e) from None
     try:
         write(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:  # KeyboardInterrupt too: never leave a temporary
         tmp.unlink(missing_ok=True)
+        if isinstance(e, OSError):
+            raise _write_failed(path, e) from None
         raise
     return path
 
@@ -73,6 +104,18 @@ def _rgba(image: np.ndarray) -> np.ndarray:
     if img.ndim != 3 or img.shape[2] != 4 or 0 in img.shape:
         raise ValueError(f"image must be a non-empty (H, W, 4) RGBA array, got shape {img.shape}")
     return img
+
+
+def _close_checked(out, path: Path) -> None:
+    """Closes the ImageOutput ``out`` and raises :class:`ImageFileError` if
+    the close or an earlier call left an error: OpenImageIO's PNG writer
+    reports a failed write (a full disk, a file size limit) only as a
+    pending error, having returned success."""
+    closed = out.close()
+    message = out.geterror().strip()
+    if not closed or message:
+        reason = message.splitlines()[0].strip() if message else "closing the file failed"
+        raise ImageFileError(f"cannot write {str(path)!r}: {reason} (is the disk full?)")
 
 
 def _write_image(path, top_first: np.ndarray, fmt: str, attributes: dict) -> Path:
@@ -93,8 +136,10 @@ def _write_image(path, top_first: np.ndarray, fmt: str, attributes: dict) -> Pat
         try:
             if not (out.open(str(tmp), spec) and out.write_image(np.ascontiguousarray(top_first))):
                 raise ImageFileError(f"cannot write {str(path)!r}: {out.geterror()}")
-        finally:
+        except BaseException:
             out.close()
+            raise
+        _close_checked(out, path)
 
     return _replace_atomically(path, write)
 
@@ -161,8 +206,20 @@ def write_gif(path, frames: list[np.ndarray], fps: float, colour: ColourConfig |
             for k, pixels in enumerate(encoded):
                 if (k and not out.open(str(tmp), spec, "AppendSubimage")) or not out.write_image(pixels):
                     raise ImageFileError(f"cannot write frame {k} of {str(path)!r}: {out.geterror()}")
-        finally:
+        except BaseException:
             out.close()
+            raise
+        _close_checked(out, path)
+        # OpenImageIO's GIF writer reports no failed write at all (a full disk leaves a truncated file):
+        # read the last frame back.
+        inp = oiio.ImageInput.open(str(tmp))  # found by its contents: the temporary's name does not say
+        ok = inp is not None and inp.seek_subimage(len(encoded) - 1, 0) and inp.read_image("uint8") is not None
+        message = (inp.geterror() if inp is not None else oiio.geterror()).strip()
+        if inp is not None:
+            inp.close()
+        if not ok:
+            raise ImageFileError(f"cannot write {str(path)!r}: it reads back incomplete ({message or 'no error given'}; "
+                                 "is the disk full?)")
 
     return _replace_atomically(path, write)
 
@@ -182,6 +239,13 @@ def read_texture(path, colorspace: str = "auto", colour: ColourConfig | None = N
     colour space the config cannot decode. Colour comes as the file stores
     it: straight where the format's alpha is straight (PNG), never
     premultiplied by the reader."""
+    return read_texture_file(path, colorspace, colour)[0]
+
+
+def read_texture_file(path, colorspace: str = "auto", colour: ColourConfig | None = None) -> tuple[np.ndarray, str]:
+    """:func:`read_texture`'s texels and the config's name of the colour
+    space they were decoded from (what "auto", "srgb" or an alias resolved
+    to), for a record of what was read."""
     colour = colour or builtin_config()
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)  # colour as stored (PNG: straight), not premultiplied on read
@@ -206,7 +270,7 @@ def read_texture(path, colorspace: str = "auto", colour: ColourConfig | None = N
     else:
         out[..., :c] = pixels[..., :c]
     out[..., :3] = colour.to_scene_linear(out[..., :3], space)
-    return np.ascontiguousarray(out[::-1])
+    return np.ascontiguousarray(out[::-1]), space
 
 
 def _file_colour_space(colour: ColourConfig, spec, colorspace: str) -> str:
