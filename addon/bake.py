@@ -18,17 +18,27 @@ Every file is written to a temporary name in its folder and renamed into
 place, so an interrupted bake leaves no half file. The same arguments give
 the same bytes, except the ``timing`` entries of stats.json (set
 ``timing=False`` to write them as null and get identical bytes throughout).
+
+A mode's folder is ffmip's when it holds ffmip's stats.json (written before
+the folder's first frame): only there does a bake overwrite or remove frame
+files (:func:`earlier_bake`, :func:`clean_output`), and a frame counts as
+finished when stats.json lists it and both its files exist.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import re
+import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import api, io
+from .io.files import temporary_target
 from ._native import FilterPath
 from ._version import __version__
 from .errors import BakeError, Error
@@ -93,6 +103,156 @@ def frame_name(frame: int) -> str:
     return f"frame_{frame:04d}"
 
 
+STATS_NAME = "stats.json"
+FRAME_SUFFIXES = (".exr", ".png")
+_FRAME_FILE = re.compile(r"frame_(-?\d+)\.(?:exr|png)")
+
+
+def _is_ours(name: str) -> bool:
+    """Whether ``name`` is one a bake writes in a mode folder: a frame file,
+    stats.json, or a temporary of either."""
+    target = temporary_target(name) or name
+    return target == STATS_NAME or frame_of_file(target) is not None
+
+
+def frame_of_file(name: str) -> int | None:
+    """The frame number of a frame file's name (``frame_0007.exr`` -> 7), or
+    None for any other name."""
+    m = _FRAME_FILE.fullmatch(name)
+    return int(m.group(1)) if m else None
+
+
+def describe_frames(frames) -> str:
+    """Frame numbers as ranges, for messages: [1, 2, 3, 7] -> '1-3, 7'."""
+    runs, frames = [], sorted(frames)
+    for f in frames:
+        if runs and f == runs[-1][1] + 1:
+            runs[-1][1] = f
+        else:
+            runs.append([f, f])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
+
+
+def check_output_folder(out, modes) -> Path:
+    """Refuses, before any work, an output folder the bake cannot write:
+    empty, an existing file or under one, ``out/<mode>`` a file, or a
+    folder this process cannot create files in (tried with a temporary file
+    in ``out/<mode>`` where it exists, else the nearest existing folder
+    above; nothing is created but that probe). Returns ``Path(out)``.
+
+    Raises:
+        BakeError: saying which folder and why.
+    """
+    if out is None or not str(out).strip():
+        raise BakeError("the output folder is empty: name one (the current folder is never assumed)")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise BakeError(f"the output folder {str(out)!r} is an existing file")
+    existing = out
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise BakeError(f"the output folder {str(out)!r} lies under the file {str(existing)!r}")
+    probes = {existing}
+    for mode in modes:
+        folder = out / mode
+        if folder.exists():
+            if not folder.is_dir():
+                raise BakeError(f"{str(folder)!r}, where mode {mode}'s files go, is a file")
+            probes.add(folder)
+    for folder in sorted(probes):
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".ffmip-probe-", dir=folder)
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as e:
+            raise BakeError(f"cannot write into {str(folder)!r} (for the output folder {str(out)!r}): "
+                            f"{e.strerror or e}") from None
+    return out
+
+
+@dataclass
+class EarlierBake:
+    """What an earlier bake left in ``out/<mode>/`` (:func:`earlier_bake`).
+
+    folder; stats: its stats.json (a dict), None where it has none;
+    finished: frame -> that frame's stats.json entry, for the frames it lists
+    whose EXR and PNG both exist; frame_files: every frame file there."""
+
+    folder: Path
+    stats: dict | None
+    finished: dict
+    frame_files: list
+
+
+def earlier_bake(out, mode: str) -> EarlierBake:
+    """What ``out/<mode>/`` holds of an earlier bake.
+
+    Raises:
+        BakeError: the folder holds frame files but no ffmip stats.json
+            (files ffmip did not write, which no bake overwrites), or a
+            stats.json that is not ffmip's.
+    """
+    folder = Path(out) / mode
+    files = sorted(p for p in folder.iterdir() if frame_of_file(p.name) is not None) if folder.is_dir() else []
+    stats_path = folder / STATS_NAME
+    if not stats_path.exists():
+        if files:
+            raise BakeError(f"{str(folder)!r} holds {files[0].name}" + (f" and {len(files) - 1} more frame files"
+                            if len(files) > 1 else "") + " that ffmip did not write (there is no ffmip stats.json "
+                            "beside them); ffmip does not overwrite them: choose another output folder")
+        return EarlierBake(folder, None, {}, [])
+    try:
+        doc = json.loads(stats_path.read_text())
+    except (OSError, ValueError):
+        doc = None
+    if not (isinstance(doc, dict) and "ffmip" in doc and isinstance(doc.get("frames"), list)):
+        raise BakeError(f"{str(stats_path)!r} is not an ffmip bake's stats.json; ffmip does not overwrite it: "
+                        "choose another output folder")
+    finished = {}
+    for entry in doc["frames"]:
+        frame = entry.get("frame") if isinstance(entry, dict) else None
+        if isinstance(frame, int) and all((folder / frame_name(frame)).with_suffix(s).is_file()
+                                          for s in FRAME_SUFFIXES):
+            finished[frame] = entry
+    return EarlierBake(folder, doc, finished, files)
+
+
+def header_differences(stats: dict, header: dict) -> list[str]:
+    """How an earlier bake's stats.json differs from ``header`` (what this
+    bake's stats.json would hold besides its frames; keys it lacks are not
+    compared): one "name: then -> now" per difference, option by option.
+    ``threads`` is left out: results do not depend on it."""
+    diffs = []
+    for key, now in header.items():
+        then = stats.get(key)
+        if key == "options" and isinstance(then, dict):
+            for name, value in now.items():
+                if name != "threads" and then.get(name) != value:
+                    diffs.append(f"{name}: {then.get(name)!r} -> {value!r}")
+        elif then != now:
+            diffs.append(f"{key}: {then!r} -> {now!r}")
+    return diffs
+
+
+def clean_output(out) -> list[Path]:
+    """Removes what bakes wrote in ``out``: in each folder ``out/<mode>/``
+    (a mode of ``ffmip.MODES``) holding ffmip's stats.json, its frame files,
+    stats.json and temporaries of them; nothing else (other files and the
+    folders stay). Returns the files removed."""
+    removed = []
+    for mode in api.MODES:
+        folder = Path(out) / mode
+        if not (folder / STATS_NAME).is_file():
+            continue
+        earlier_bake(out, mode)  # refuses a stats.json that is not ffmip's
+        for p in sorted(folder.iterdir()):
+            if p.is_file() and _is_ours(p.name):
+                p.unlink()
+                removed.append(p)
+    return removed
+
+
 def write_frame(out_dir, mode: str, frame: int, rgba: np.ndarray) -> list[Path]:
     """Writes ``out/<mode>/frame_NNNN.exr`` and ``.png``; returns the paths."""
     base = Path(out_dir) / mode / frame_name(frame)
@@ -105,7 +265,7 @@ def write_frame(out_dir, mode: str, frame: int, rgba: np.ndarray) -> list[Path]:
 def write_stats(out_dir, mode: str, header: dict, frames: list[dict]) -> Path:
     """Writes ``out/<mode>/stats.json``: ``header`` (mode, options, texture)
     and the per-frame statistics."""
-    path = Path(out_dir) / mode / "stats.json"
+    path = Path(out_dir) / mode / STATS_NAME
     doc = dict(header, mode=mode, frames=frames)
     io.atomic_write(path, (json.dumps(doc, indent=2, sort_keys=True) + "\n").encode())
     return path
