@@ -86,10 +86,12 @@ def filter_view(mip: api.MipMap, quads: np.ndarray, mask: np.ndarray, options: F
     """Filters the masked pixels of a view (quads (H, W, 4, 2), mask (H, W))
     with ``options`` (a FilterOptions or a mode name) and ``fields`` as
     :func:`ffmip.filter` takes them. Returns (rgba (H, W, 4) float32 with
-    alpha = mask, FilterResult of the masked pixels, seconds)."""
+    alpha = mask, FilterResult of the masked pixels, seconds: the wall time
+    of the filter call)."""
     mask = np.asarray(mask, bool)
+    selected = quads[mask]  # gathered outside the timing: seconds measure the filter alone
     t0 = time.perf_counter()
-    res = api.filter(mip, quads[mask], options, **fields)
+    res = api.filter(mip, selected, options, **fields)
     seconds = time.perf_counter() - t0
     h, w = mask.shape
     rgba = np.zeros((h, w, 4), np.float32)

@@ -7,8 +7,9 @@ bug) propagate. The argument errors are also ``TypeError`` / ``ValueError``,
 as Python's own are, and the messages name the argument at fault.
 
 The command lines (``python -m ffmip ...``, ``blender -c ffmip ...``) turn an
-:class:`Error` into one line on stderr and exit status 2 (:func:`run_command`);
-any other exception keeps its traceback.
+:class:`Error` into one line on stderr and exit status 2, and Ctrl-C into
+one line and exit status 130 (:func:`run_command`); any other exception
+keeps its traceback.
 """
 
 from __future__ import annotations
@@ -48,13 +49,21 @@ class CacheDirectoryError(Error, ValueError):
 #: The exit status of a command that failed on bad input (argparse's own).
 USAGE_EXIT_STATUS = 2
 
+#: The exit status of a command stopped by Ctrl-C (SIGINT), as a shell reports one (128 + 2).
+INTERRUPTED_EXIT_STATUS = 130
+
 
 def run_command(func, args) -> int:
     """Runs a command's ``func(args)`` and returns its exit status: its own
-    (None counts as 0), or 2 after one line ``ffmip: error: ...`` on stderr
-    when it raises an :class:`Error`. Other exceptions propagate."""
+    (None counts as 0), 2 after one line ``ffmip: error: ...`` on stderr
+    when it raises an :class:`Error`, or 130 after one line when Ctrl-C
+    interrupts it (a command that can say what it finished catches
+    KeyboardInterrupt itself). Other exceptions propagate."""
     try:
         return func(args) or 0
     except Error as e:
         print(f"ffmip: error: {e}", file=sys.stderr)
         return USAGE_EXIT_STATUS
+    except KeyboardInterrupt:
+        print("ffmip: interrupted", file=sys.stderr)
+        return INTERRUPTED_EXIT_STATUS

@@ -9,34 +9,89 @@ The bake's filter options are the generated flags of ``ffmip.FilterOptions``
 (one per field but ``mode``: ``--M``, ``--isotropy-limit``, ...); a bake can be
 re-run from one of its ``stats.json`` files with ``--options-from``. Bad
 input ends a command with one line on stderr and exit status 2
-(``ffmip.errors.run_command``). Importing this module does not import bpy;
-running a command does.
+(``ffmip.errors.run_command``), in the command line's words (``--camera``,
+not the API's ``camera=``); Ctrl-C ends a bake with what it finished and
+exit status 130. Importing this module does not import bpy; running a
+command does.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
+import sys
 from pathlib import Path
 
 from .. import api, farm, io, metrics
 from .. import bake as writer
 from .. import options as filter_options
-from ..errors import run_command
+from ..errors import INTERRUPTED_EXIT_STATUS, Error, run_command
 
 DEMO_DEFAULT_OUT = "ffmip-demo"
 
+BAKE_DESCRIPTION = """\
+Bakes the camera view of a .blend file with each filter mode: per mode and
+frame, OUT/<mode>/frame_NNNN.exr (float, scene-linear, alpha = the
+footprint mask), a PNG preview, and OUT/<mode>/stats.json (the options,
+texture and view, and per frame its time, texels per pixel and paths).
+
+An OUT that already holds a bake with the same options, texture and view is
+resumed: frames whose EXR, PNG and stats.json entry exist are kept, the
+others baked, so after Ctrl-C (or a full disk) the same command finishes the
+job. An OUT holding a bake of other options is refused; --clean removes
+ffmip's files there first (frame files and stats.json in its mode folders,
+nothing else). Files ffmip did not write are never overwritten.
+"""
+
+# The beginning of a .blend file: uncompressed, gzip (Blender < 3.0) or zstd.
+BLEND_MAGICS = (b"BLENDER", b"\x1f\x8b", b"\x28\xb5\x2f\xfd")
+
+# API wording in messages (an argument name) -> the command line's flag.
+_FLAGS = {"camera": "--camera", "objects": "--objects", "uv_map": "--uv-map", "image_file": "--image-file",
+          "image": "--image", "clean": "--clean"}
+_API_WORDS = re.compile(r"\b(camera|objects|uv_map|image_file|image)=|\(clean=True\)|^objects(?=:| is)")
+
+
+def command_line_wording(message: str) -> str:
+    """A message of the API in the command line's words: ``camera=`` ->
+    ``--camera``, ``objects:`` -> ``--objects:``, ``(clean=True)`` ->
+    ``(--clean)``."""
+    def flag(m):
+        word = m.group(1) or ("clean" if m.group(0).startswith("(") else "objects")
+        return f"({_FLAGS[word]})" if word == "clean" else _FLAGS[word]
+    return _API_WORDS.sub(flag, message)
+
+
+def _int_in(lo: int, hi: int):
+    """An argparse type: an int in lo..hi, else a usage error saying so."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number in {lo}..{hi}, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be in {lo}..{hi}, got {value}")
+        return value
+    parse.__name__ = f"int in {lo}..{hi}"  # what argparse's own messages call the type
+    return parse
+
 
 def _bake_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("blend", nargs="?", help="the .blend file to open (default: the file already open in Blender)")
+    p.add_argument("blend", nargs="?", help="the .blend file to open (needed by python -m ffmip; inside Blender, "
+                   "default: the file already open)")
     p.add_argument("--image", help="name of the scene's image to filter (its materials pick the target objects)")
     p.add_argument("--image-file", help="read the texture from this file with OpenImageIO instead (with --image, "
                    "that image still picks the objects and the wrap)")
-    p.add_argument("--colorspace", default="auto",
+    p.add_argument("--colorspace",
                    help="colour space of --image-file: auto (default, from the file), srgb, linear, or any colour "
-                   "space of Blender's OCIO configuration (e.g. ACEScg, 'AgX Base sRGB', Non-Color)")
+                   "space of Blender's OCIO configuration (e.g. ACEScg, 'AgX Base sRGB', Non-Color); stats.json "
+                   "records the one it resolved to")
     p.add_argument("--modes", help=f"comma-separated modes or 'all' (default: all, or the mode of --options-from): "
-                   f"{','.join(api.MODES)}")
-    p.add_argument("--out", default="ffmip-bake", help="output folder (default: ./ffmip-bake)")
+                   f"{', '.join(api.MODES)}")
+    p.add_argument("--out", default="ffmip-bake", help="output folder (default: ./ffmip-bake); one holding the same "
+                   "bake is resumed, one holding another bake refused (see --clean)")
+    p.add_argument("--clean", action="store_true", help="first remove ffmip's files from OUT's mode folders (its "
+                   "frame files and stats.json; nothing else)")
     p.add_argument("--frames", help="N, A-B, A-B:STEP or 'scene' (default: the current frame)")
     p.add_argument("--scene", help="scene name (default: the active scene)")
     p.add_argument("--camera", help="camera object (default: the scene's camera)")
@@ -51,17 +106,26 @@ def _bake_arguments(p: argparse.ArgumentParser) -> None:
     filter_options.add_arguments(p, exclude=("mode",))
 
 
-def add_commands(subparsers) -> None:
-    """Registers ``bake`` and ``demo`` on an argparse subparsers object."""
-    p = subparsers.add_parser("bake", help="bake a .blend camera view with every filter mode (needs bpy)")
+def add_commands(subparsers, *, inside_blender: bool = False) -> None:
+    """Registers ``bake`` and ``demo`` on an argparse subparsers object;
+    ``inside_blender``: for ``blender -c ffmip``, where ``bake`` may bake the
+    file already open (``python -m ffmip bake`` needs a .blend)."""
+    p = subparsers.add_parser("bake", help="bake a .blend camera view with every filter mode (needs bpy)",
+                              description=BAKE_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     _bake_arguments(p)
-    p.set_defaults(func=run_bake)
-    d = subparsers.add_parser("demo", help="the paper's checkerboard scene, baked with every mode (needs bpy)")
+    p.set_defaults(func=run_bake, inside_blender=inside_blender)
+    d = subparsers.add_parser("demo", help="the paper's checkerboard scene, baked with every mode (needs bpy)",
+                              description="Builds the paper's scene (a checkerboard of 16 x 16 squares on a plane seen "
+                              "at a grazing angle), bakes it with each mode and prints each mode's time, texels per "
+                              "pixel and error against the exact box filter (reference).")
     d.add_argument("--out", default=DEMO_DEFAULT_OUT, help=f"output folder (default: ./{DEMO_DEFAULT_OUT})")
-    d.add_argument("--size", type=int, default=600, help="image width and height (default 600)")
-    d.add_argument("--texture", type=int, default=1024, help="checkerboard size (default 1024)")
+    d.add_argument("--size", type=_int_in(1, 4096), default=600, metavar="PIXELS",
+                   help="image width and height, 1..4096 (default 600)")
+    d.add_argument("--checker-size", type=_int_in(16, 8192), default=1024, metavar="TEXELS",
+                   help="the checkerboard texture's width and height, 16..8192 (default 1024)")
     d.add_argument("--modes", default="all", help="comma-separated modes or 'all' (default)")
-    d.add_argument("--threads", type=int, default=0, help="worker threads, 0 = all cores")
+    d.add_argument("--threads", type=_int_in(0, 4096), default=0,
+                   help="worker threads, 0 = one per hardware thread (default 0)")
     d.add_argument("--save-blend", action="store_true", help="also save the scene as OUT/checkerboard.blend")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=run_demo)
@@ -92,30 +156,77 @@ def _bake_options(args):
     return filter_options.options_from_args(args, base), modes, wrap, uv_map
 
 
+def _open_blend(bpy, name: str) -> None:
+    """Opens the .blend file ``name``, refusing in one line what is not one."""
+    path = Path(name)
+    if not path.is_file():
+        raise writer.BakeError(f"no such .blend file: {name}")
+    try:
+        with path.open("rb") as f:
+            head = f.read(8)
+    except OSError as e:
+        raise writer.BakeError(f"cannot read {name}: {e.strerror}") from None
+    if not head:
+        raise writer.BakeError(f"{name} is not a .blend file: it is empty")
+    if not head.startswith(BLEND_MAGICS):
+        raise writer.BakeError(f"{name} is not a .blend file: it does not begin as one (BLENDER, or gzip or zstd "
+                               "compressed)")
+    try:
+        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()))
+    except RuntimeError as e:  # Blender's report, e.g. 'Error: Loading "x" failed: ...: Missing DNA block'
+        reason = str(e).strip().rsplit(": ", 1)[-1]
+        raise writer.BakeError(f"{name} is not a readable .blend file (truncated or damaged?): {reason}") from None
+
+
 def run_bake(args) -> int:
+    try:
+        return _bake(args)
+    except Error as e:
+        raise type(e)(command_line_wording(str(e))) from None
+
+
+def _bake(args) -> int:
     if not (args.image or args.image_file):
         raise writer.BakeError("give the texture: --image NAME (an image in the .blend) or --image-file PATH")
+    if args.colorspace is not None and not args.image_file:
+        raise writer.BakeError("--colorspace is the colour space of --image-file; without one it means nothing "
+                               "(a scene image has its own, in Blender)")
+    if not args.blend and not args.inside_blender:
+        raise writer.BakeError("give the .blend file to bake: python -m ffmip bake scene.blend ... (without one, "
+                               "Blender's empty default scene would be baked)")
     options, modes, wrap, uv_map = _bake_options(args)  # bad options fail before Blender loads
     bpy = _import_bpy()
     from . import bake
 
     if args.blend:
-        path = Path(args.blend)
-        if not path.is_file():
-            raise writer.BakeError(f"no such .blend file: {args.blend}")
-        bpy.ops.wm.open_mainfile(filepath=str(path.resolve()))
+        _open_blend(bpy, args.blend)
+    elif not bpy.data.filepath:
+        bake.print_warning("no .blend file is open: baking the scene in memory (Blender's default scene unless a "
+                           "script built another)")
     scene = bpy.context.scene
     if args.scene:
         scene = bpy.data.scenes.get(args.scene)
         if scene is None:
             raise writer.BakeError(f"no scene named {args.scene!r}")
     objects = [o.strip() for o in args.objects.split(",") if o.strip()] if args.objects else None
-    res = bake.bake_scene(
-        scene, out=args.out, image=args.image, image_file=args.image_file, colorspace=args.colorspace,
+    job = bake.Bake(
+        scene, out=args.out, image=args.image, image_file=args.image_file, colorspace=args.colorspace or "auto",
         modes=modes, frames=args.frames, camera=args.camera, objects=objects, uv_map=uv_map, options=options,
-        wrap=wrap, timing=not args.no_timing, progress=not args.quiet,
+        wrap=wrap, timing=not args.no_timing, resume=True, clean=args.clean,
+        warn=lambda message: bake.print_warning(command_line_wording(message)),
     )
-    print(f"wrote {len(res.files)} files for {len(res.modes)} modes x {len(res.frames)} frames to {res.out}")
+    try:
+        res = job.run(progress=not args.quiet)
+    except KeyboardInterrupt:
+        res = job.result
+        done = res.finished_frames()
+        print(f"ffmip: interrupted: {len(done)} of {len(res.frames)} frames finished for every mode"
+              f"{' (' + writer.describe_frames(done) + ')' if done else ''} in {res.out}, no partial file left; "
+              "run the same command again to bake the rest", file=sys.stderr)
+        return INTERRUPTED_EXIT_STATUS
+    kept = sorted({f for frames in res.kept.values() for f in frames if f in res.frames})
+    print(f"wrote {len(res.files)} files for {len(res.modes)} modes x {len(res.frames)} frames to {res.out}"
+          + (f" (kept frames {writer.describe_frames(kept)} of the earlier run)" if kept else ""))
     return 0
 
 
@@ -140,7 +251,9 @@ def summary_table(res) -> str:
         lines += ["", f"ffm_adaptive paths over {d['pixels_filtered']} pixels: "
                   f"trilinear {100 * d['trilinear'] / n:.1f}%, bilinear {100 * d['bilinear'] / n:.1f}%, "
                   f"FFM (M texels) {100 * d['ffm'] / n:.1f}%, two windows (up to 2M) {100 * d['ffm_two_windows'] / n:.1f}%, "
-                  f"other {100 * d['other'] / n:.1f}%" + (f" ({others})" if others else "")]
+                  f"other {100 * d['other'] / n:.1f}%" + (f" ({others})" if others else ""),
+                  "(other: footprints sent to FFM that its window tables do not weigh: collapsed by snapping or "
+                  "thinner than midline_width, filtered along their midline; too large for any level, by trilinear)"]
     return "\n".join(lines) + "\n"
 
 
@@ -151,7 +264,7 @@ def run_demo(args) -> int:
     _import_bpy()
     from . import bake, scenes
 
-    scene = scenes.checkerboard(size=args.size, texture=args.texture)
+    scene = scenes.checkerboard(size=args.size, texture=args.checker_size)
     out = Path(args.out)
     if args.save_blend:
         import bpy
@@ -161,10 +274,11 @@ def run_demo(args) -> int:
     modes = writer.check_modes(args.modes)
     if "reference" not in modes:
         modes.append("reference")
+    # warm_up: the table's first row would otherwise time the cold start (threads, MIP levels, tables).
     res = bake.bake_scene(scene, out=out, image="checkerboard", modes=modes, threads=args.threads,
-                          progress=not args.quiet)
+                          progress=not args.quiet, warm_up=True)
     table = summary_table(res)
-    head = (f"ffmip demo: the paper's checkerboard ({args.texture}x{args.texture}, 16x16 squares) on a plane "
+    head = (f"ffmip demo: the paper's checkerboard ({args.checker_size}x{args.checker_size}, 16x16 squares) on a plane "
             f"seen at a grazing angle, {args.size}x{args.size} pixels\n\n")
     io.atomic_write(out / "summary.txt", (head + table).encode())
     print(head + table, end="")
@@ -174,9 +288,10 @@ def run_demo(args) -> int:
 
 def main(argv=None) -> int:
     """Entry point of ``blender -c ffmip ...``: ``bake`` or ``demo``."""
-    parser = argparse.ArgumentParser(prog="blender -b [FILE] -c ffmip", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="blender -b [FILE] -c ffmip",
+                                     description="ffmip's bake and demo inside Blender (see python -m ffmip --help)")
     sub = parser.add_subparsers(dest="command", required=True)
-    add_commands(sub)
+    add_commands(sub, inside_blender=True)
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse's --help and usage errors

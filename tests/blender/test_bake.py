@@ -177,7 +177,7 @@ def test_register_cli_command(scenes):
 def test_demo_command(scenes, tmp_path, capsys):
     from ffmip.__main__ import main
 
-    assert main(["demo", "--out", str(tmp_path), "--size", "40", "--texture", "64", "--quiet"]) == 0
+    assert main(["demo", "--out", str(tmp_path), "--size", "40", "--checker-size", "64", "--quiet"]) == 0
     text = (tmp_path / "summary.txt").read_text()
     for mode in ffmip.MODES:
         assert mode in text

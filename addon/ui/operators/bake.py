@@ -20,16 +20,24 @@ TIMER_SECONDS = 0.1
 # The BakeJob a modal bake is running, if any (one at a time: see poll()).
 _running: list = []
 
-# Every ffmip.Error (the settings or the scene are wrong) is reported in one
-# line and cancels; any other exception is a bug and keeps its traceback.
+# Every ffmip.Error (the settings or the scene are wrong, the output folder
+# unusable or holding files ffmip did not write) is reported in one line and
+# cancels; warnings (the camera sees no target, frames of an earlier bake
+# left in the folder) are reported as such. Any other exception is a bug and
+# keeps its traceback.
 
 
 def _summary(result) -> str:
     """What a bake wrote: files, modes, the frames every mode finished, the folder."""
-    frames = [f for f in result.frames if all(any(st["frame"] == f for st in result.stats[m]) for m in result.modes)]
+    frames = result.finished_frames()
     shown = ", ".join(map(str, frames[:8])) + (", ..." if len(frames) > 8 else "")
     return (f"{len(result.files)} files for {len(result.modes)} modes, "
             f"{len(frames)} of {len(result.frames)} frames complete ({shown or 'none'}), in {result.out}")
+
+
+def _reporter(operator):
+    """A bake's ``warn``: each warning as the operator's WARNING report."""
+    return lambda message: operator.report({"WARNING"}, f"ffmip: {message}")
 
 
 class FFMIP_OT_bake(bpy.types.Operator):
@@ -53,7 +61,8 @@ class FFMIP_OT_bake(bpy.types.Operator):
 
     def execute(self, context):
         try:
-            result = bake.bake_scene(context.scene, **context.scene.ffmip.bake_kwargs(context), progress=True)
+            result = bake.bake_scene(context.scene, **context.scene.ffmip.bake_kwargs(context), progress=True,
+                                     warn=_reporter(self))
         except Error as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
@@ -62,7 +71,8 @@ class FFMIP_OT_bake(bpy.types.Operator):
 
     def invoke(self, context, event):
         try:
-            self._job = BakeJob(bake.Bake(context.scene, **context.scene.ffmip.bake_kwargs(context)))
+            self._job = BakeJob(bake.Bake(context.scene, **context.scene.ffmip.bake_kwargs(context),
+                                          warn=_reporter(self)))
             self._job.start()
         except Error as e:
             self.report({"ERROR"}, str(e))
