@@ -46,20 +46,21 @@ nothing else). Files ffmip did not write are never overwritten.
 # The beginning of a .blend file: uncompressed, gzip (Blender < 3.0) or zstd.
 BLEND_MAGICS = (b"BLENDER", b"\x1f\x8b", b"\x28\xb5\x2f\xfd")
 
-# API wording in messages (an argument name) -> the command line's flag.
-_FLAGS = {"camera": "--camera", "objects": "--objects", "uv_map": "--uv-map", "image_file": "--image-file",
-          "image": "--image", "clean": "--clean"}
-_API_WORDS = re.compile(r"\b(camera|objects|uv_map|image_file|image)=|\(clean=True\)|^objects(?=:| is)")
+# API wording in messages -> the command line's: an argument name -> its flag.
+_CLI_WORDS = (
+    (re.compile(r"\b(camera|objects|uv_map|image_file|image)="), lambda m: "--" + m.group(1).replace("_", "-")),
+    (re.compile(r"^objects(?=:| is)"), "--objects"),
+    (re.compile(r"\(clean=True\)"), "(--clean)"),
+)
 
 
 def command_line_wording(message: str) -> str:
     """A message of the API in the command line's words: ``camera=`` ->
     ``--camera``, ``objects:`` -> ``--objects:``, ``(clean=True)`` ->
     ``(--clean)``."""
-    def flag(m):
-        word = m.group(1) or ("clean" if m.group(0).startswith("(") else "objects")
-        return f"({_FLAGS[word]})" if word == "clean" else _FLAGS[word]
-    return _API_WORDS.sub(flag, message)
+    for pattern, replacement in _CLI_WORDS:
+        message = pattern.sub(replacement, message)
+    return message
 
 
 def _int_in(lo: int, hi: int):
@@ -72,7 +73,6 @@ def _int_in(lo: int, hi: int):
         if not lo <= value <= hi:
             raise argparse.ArgumentTypeError(f"must be in {lo}..{hi}, got {value}")
         return value
-    parse.__name__ = f"int in {lo}..{hi}"  # what argparse's own messages call the type
     return parse
 
 
