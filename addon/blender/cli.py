@@ -191,10 +191,10 @@ def _bake(args) -> int:
     if args.colorspace is not None and not args.image_file:
         raise writer.BakeError("--colorspace is the colour space of --image-file; without one it means nothing "
                                "(a scene image has its own, in Blender)")
+    options, modes, wrap, uv_map = _bake_options(args)  # bad options fail before Blender loads
     if not args.blend and not args.inside_blender:
         raise writer.BakeError("give the .blend file to bake: python -m ffmip bake scene.blend ... (without one, "
                                "Blender's empty default scene would be baked)")
-    options, modes, wrap, uv_map = _bake_options(args)  # bad options fail before Blender loads
     bpy = _import_bpy()
     from . import bake
 
