@@ -124,6 +124,13 @@ class Bake:
         self._frame_before = None
 
     @property
+    def mip(self) -> api.MipMap:
+        """The texture's MIP map, built by :meth:`prepare`."""
+        if self._mip is None:
+            raise RuntimeError("Bake.prepare() must run before Bake.mip")
+        return self._mip
+
+    @property
     def steps(self) -> int:
         """Steps in all: per frame, its footprints and each mode."""
         return len(self.frames) * (len(self.modes) + 1)

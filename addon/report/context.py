@@ -189,6 +189,12 @@ class ReportContext:
         self.peers = list(peers)
         #: why a peer gave no results: {peer name: reason}, the first reason each
         self.peer_unavailable: dict[str, str] = {}
+        #: numbers measured once and read by several sections, by name:
+        #: "measures" (ffmip.report.measure.measures), "bake_seconds" ({mode
+        #: label: wall seconds of one bake frame}) and "bake_scene" (its scene
+        #: key); "flicker" ({mode label: flicker}) where a temporal section
+        #: measured it, for the targets
+        self.facts: dict = {}
         keys = [s.key for s in self.scenes]
         if len(set(keys)) != len(keys):
             raise ValueError(f"scene keys must be unique, got {keys}")
