@@ -5,7 +5,8 @@ The zip holds the stub ``addon/extension/__init__.py`` (Blender imports it as
 filled in, and ``wheels/``: ffmip's own wheel for each given interpreter
 (built by pip through scikit-build-core, then ``auditwheel repair``-ed to a
 manylinux tag) and the wheels of every runtime dependency in pyproject.toml
-that Blender does not bundle, for each of those Python versions. Blender's own
+that Blender does not bundle, for each of those Python versions; and, where
+``./run report`` wrote ``docs/report``, that report's small files. Blender's own
 packager, ``blender_ext.py`` from the bpy module, validates and zips it.
 
 Standard library only; the interpreter running it needs ``auditwheel`` and
@@ -35,6 +36,13 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 MANIFEST = REPO / "addon" / "blender_manifest.toml"
 STUB = REPO / "addon" / "extension" / "__init__.py"
+# The report (`./run report`), shipped where it exists so the add-on's Open Report opens it
+# (addon/ui/operators/open_report.py looks for docs/report/index.html beside the stub).
+REPORT = REPO / "docs" / "report"
+REPORT_IN_ZIP = Path("docs", "report")
+# Only the page, its figures and its data: files of these kinds up to this size each.
+REPORT_SUFFIXES = frozenset({".html", ".md", ".png", ".json"})
+REPORT_FILE_LIMIT = 512 * 1024
 
 # Blender bundles numpy and ffmip must use that copy: a second numpy in the
 # extension's site-packages would shadow it for every add-on.
@@ -146,8 +154,19 @@ def packager_path(bpy_python: str) -> Path:
     return path
 
 
-def stage(stage_dir: Path, wheels: list[Path], epoch: int) -> None:
-    """Lays out the extension's source folder: stub, manifest with ``wheels``, wheels/."""
+def report_files(report: Path) -> list[Path]:
+    """The files of the report folder ``report`` the zip ships (relative,
+    sorted): none without an index.html; else its pages, figures and data
+    of at most REPORT_FILE_LIMIT bytes each."""
+    if not (report / "index.html").is_file():
+        return []
+    return sorted(p.relative_to(report) for p in report.rglob("*")
+                  if p.is_file() and p.suffix in REPORT_SUFFIXES and p.stat().st_size <= REPORT_FILE_LIMIT)
+
+
+def stage(stage_dir: Path, wheels: list[Path], epoch: int, report: Path = REPORT) -> None:
+    """Lays out the extension's source folder: stub, manifest with ``wheels``,
+    wheels/, and the report's files (:func:`report_files`) under docs/report/."""
     # Blender's packager zips in directory-listing order: create the files in one fixed order.
     wheels = sorted(wheels, key=lambda w: w.name)
     (stage_dir / "wheels").mkdir(parents=True)
@@ -157,6 +176,10 @@ def stage(stage_dir: Path, wheels: list[Path], epoch: int) -> None:
     (stage_dir / "blender_manifest.toml").write_text(text)
     for w in wheels:
         shutil.copyfile(w, stage_dir / "wheels" / w.name)
+    for rel in report_files(report):
+        target = stage_dir / REPORT_IN_ZIP / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(report / rel, target)
     for path in [stage_dir, *stage_dir.rglob("*")]:
         path.chmod(0o755 if path.is_dir() else 0o644)
         os.utime(path, (epoch, epoch))

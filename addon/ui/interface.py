@@ -73,6 +73,7 @@ def draw_results(layout, context) -> None:
     col.operator("ffmip.compare_in_compositor", icon="NODE_COMPOSITING")
     col.operator("ffmip.render_comparison_sheet", icon="IMAGE_DATA")
     layout.operator("ffmip.write_farm_job", icon="NETWORK_DRIVE")
+    layout.operator("ffmip.open_report", icon="URL")
 
 
 class _Settings:

@@ -1,5 +1,5 @@
-"""The add-on preferences: worker threads, the table cache folder and the
-modes a new bake uses by default.
+"""The add-on preferences: worker threads, the table cache folder, the
+modes a new bake uses by default and the report folder Open Report opens.
 
 ``FFMIP_Preferences.bl_idname`` is set by ``ffmip.ui.register()`` to the
 extension's package (Blender looks the preferences up by it).
@@ -20,7 +20,7 @@ MODE_ITEMS = [(m, m, "") for m in api.MODES]
 
 # What get() answers where the add-on is registered without being enabled as
 # an extension (a plain ``import ffmip`` and ``ffmip.ui.register()``): the defaults.
-_DEFAULTS = SimpleNamespace(threads=0, cache_dir="", default_modes=set(DEFAULT_MODES))
+_DEFAULTS = SimpleNamespace(threads=0, cache_dir="", default_modes=set(DEFAULT_MODES), report_dir="")
 
 
 def get(context):
@@ -57,6 +57,9 @@ class FFMIP_Preferences(bpy.types.AddonPreferences):
                                           "empty: the extension's user folder")
     default_modes: EnumProperty(name="Default modes", options={"ENUM_FLAG"}, items=MODE_ITEMS,
                                 default=set(DEFAULT_MODES), description="The modes a bake uses unless its scene chooses")
+    report_dir: StringProperty(name="Report folder", subtype="DIR_PATH", default="",
+                               description="A folder written by python -m ffmip report, which Open Report opens; "
+                                           "empty: the report shipped with the extension")
 
     def draw(self, context):
         layout = self.layout
@@ -64,6 +67,7 @@ class FFMIP_Preferences(bpy.types.AddonPreferences):
         layout.prop(self, "threads")
         layout.prop(self, "cache_dir")
         layout.prop(self, "default_modes")
+        layout.prop(self, "report_dir")
 
 
 classes = (FFMIP_Preferences,)

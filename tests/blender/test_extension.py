@@ -70,6 +70,21 @@ def test_runtime_requirements_leave_out_what_blender_bundles():
     assert tool.normalized_name("zope.interface") == "zope-interface"
 
 
+def test_stage_ships_the_reports_small_files(tmp_path):
+    report = tmp_path / "report"
+    for name, size in (("index.html", 10), ("index.md", 10), ("figures/a.png", 100), ("data/a.json", 10),
+                       ("figures/huge.png", tool.REPORT_FILE_LIMIT + 1), ("notes.txt", 10)):
+        (report / name).parent.mkdir(parents=True, exist_ok=True)
+        (report / name).write_bytes(b"x" * size)
+    tool.stage(tmp_path / "stage", [], 0, report=report)
+    shipped = tmp_path / "stage" / tool.REPORT_IN_ZIP
+    assert sorted(str(p.relative_to(shipped)) for p in shipped.rglob("*") if p.is_file()) == [
+        "data/a.json", "figures/a.png", "index.html", "index.md"]
+    (report / "index.html").unlink()  # no page, no report
+    tool.stage(tmp_path / "stage2", [], 0, report=report)
+    assert not (tmp_path / "stage2" / "docs").exists()
+
+
 def test_zip_holds_the_stub_the_manifest_and_a_wheel_per_python(extension_zip):
     with zipfile.ZipFile(extension_zip) as z:
         names = set(z.namelist())

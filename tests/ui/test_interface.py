@@ -70,7 +70,7 @@ def test_render_panel_draws_every_setting(ui):
 def test_results_panel_offers_every_operator_on_a_bake(ui, panel):
     ops = [c[1] for c in _draw(getattr(interface, panel), bpy.context) if c[0] == "operator"]
     assert ops == ["ffmip.apply_to_materials", "ffmip.remove_from_materials", "ffmip.compare_in_compositor",
-                   "ffmip.render_comparison_sheet", "ffmip.write_farm_job"]
+                   "ffmip.render_comparison_sheet", "ffmip.write_farm_job", "ffmip.open_report"]
     for idname in ops:  # each is registered
         category, name = idname.split(".")
         assert hasattr(getattr(bpy.ops, category), name) and getattr(getattr(bpy.ops, category), name).idname()

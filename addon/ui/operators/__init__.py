@@ -10,4 +10,5 @@ MODULES = (
     "compare_in_compositor",
     "render_comparison_sheet",
     "write_farm_job",
+    "open_report",
 )
