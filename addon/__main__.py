@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import report, tables
+from . import tables
 from .blender import cli as blender_cli
 from .errors import run_command
 
@@ -21,7 +21,6 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m ffmip", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     tables.add_command(sub)
-    report.add_command(sub)
     blender_cli.add_commands(sub)
     args = parser.parse_args(argv)
     return run_command(args.func, args)

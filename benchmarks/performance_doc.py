@@ -1,8 +1,8 @@
 """Writes docs/performance.md from one run of the benchmarks.
 
-Runs, each in a child process of this interpreter: filter_modes.py (speed
-against error for every mode, and every claim and target of ffmip's
-targets.toml), threads.py (two threads against one), huge_pages.py (MIP levels
+Runs, each in a child process of this interpreter: the report
+(``python -m ffmip report``, into docs/report beside the doc: speed against
+error of every mode and peer, and every claim and target), threads.py (two threads against one), huge_pages.py (MIP levels
 on huge pages or not), instruction_counts.py (valgrind; skipped where it is
 missing), footprints_blender.py and farm_overhead.py (where bpy imports). Their markdown output
 goes into the doc under a header naming the commit, the machine, its load and
@@ -41,6 +41,12 @@ ROOT = HERE.parent
 BPY_LOG = re.compile(r"^(\d\d:\d\d\.\d{3}\s|Info: )")
 
 
+#: The script name of the section made by the report (``python -m ffmip report``) instead of a benchmark.
+REPORT = "report"
+#: The report's sections the doc embeds, by title.
+REPORT_EMBEDS = ("Summary", "Targets and the paper's claims")
+
+
 @dataclass(frozen=True)
 class Section:
     title: str
@@ -53,17 +59,14 @@ class Section:
 
 SECTIONS = [
     Section(
-        "Accuracy and speed of every mode", "filter_modes.py",
-        ("--repeats", "5"), ("--repeats", "1", "--footprints", "200", "--size", "64", "--plane", "48"),
-        "Every mode on the standard footprint sets of `ffmip.synthetic` (isotropic squares, 4:1 and "
-        "16:1 rectangles, the grazing plane) on two RGBA float textures (the paper's checkerboard and "
-        "photograph-like value noise): ns/pixel on one thread and on all (medians of the timed runs, "
-        "which go round-robin over the modes, so each call starts with another mode's data in the "
-        "caches), texels read per pixel, RMSE against `reference` on the minified pixels "
-        "(`ffmip.metrics`), and both as ratios to trilinear in the same run. `I` is FFM with "
-        "`snapping=\"integer\"`, `box` with `collapsed=\"box\"`, `midline<1` with `midline_width=1`. "
-        "The last table holds every claim and target of `addon/targets.toml` against these "
-        "measurements. RMSE repeats exactly; timings move with the machine's load, ratios less."),
+        "Accuracy and speed of every mode", REPORT,
+        (), ("--quick", "--scenes", "checkerboard,synthetic:aniso_16"),
+        "From the report's run (`python -m ffmip report`, ffmip.report): every mode and peer on every scene of "
+        "`ffmip.blender.scenes.BUILDERS` at 600x600 and on the standard footprint sets, RMSE, PSNR, max error "
+        "and ꟻLIP against `reference`, ns/pixel on one thread and on all, texels per pixel, table memory and a "
+        "bake's seconds per frame. Below are its summary, its speed-against-error plot over all scenes and its "
+        "targets; the whole report, with every plot and table, is linked first.",
+        needs="bpy"),
     Section(
         "Two threads against one", "threads.py",
         (), ("--footprints", "200", "--repeats", "1", "--size", "64", "--plane", "48", "--call-sizes", "64,256"),
@@ -114,20 +117,28 @@ def missing(needs: str) -> str | None:
     return None
 
 
-def run_section(section: Section, quick: bool) -> tuple[str, float]:
-    """(markdown body, seconds) of one section."""
+def run_section(section: Section, quick: bool, report: Path) -> tuple[str, float]:
+    """(markdown body, seconds) of one section; the report's is written into
+    folder ``report``."""
     args = section.quick_args if quick else section.args
     if args is None:
         return "Not run with `--quick`.\n", 0.0
     why = missing(section.needs)
     if why:
         return f"Not run: {why}.\n", 0.0
+    if section.script == REPORT:
+        args = (*args, "--out", str(report))
+        argv = ["-m", "ffmip", "report", *args]
+    else:
+        argv = [str(HERE / section.script), *args]
     t0 = time.perf_counter()
-    run = subprocess.run([sys.executable, str(HERE / section.script), *args], capture_output=True, text=True,
+    run = subprocess.run([sys.executable, *argv], capture_output=True, text=True,
                          cwd=ROOT, env={**os.environ, "PYTHONHASHSEED": "0"})
     seconds = time.perf_counter() - t0
     if run.returncode != 0:
         raise RuntimeError(f"{section.script} {' '.join(args)} failed ({run.returncode}):\n{run.stderr[-3000:]}")
+    if section.script == REPORT:
+        return report_body(report, args, seconds), seconds
     lines = []
     for line in run.stdout.splitlines():
         if BPY_LOG.match(line):
@@ -139,6 +150,25 @@ def run_section(section: Section, quick: bool) -> tuple[str, float]:
     body = "\n".join(lines).strip() + "\n"
     command = " ".join(["python", f"benchmarks/{section.script}", *args])
     return f"`{command}` ({seconds:.0f} s)\n\n{body}", seconds
+
+
+def report_body(report: Path, args: tuple[str, ...], seconds: float) -> str:
+    """The report section: a link to the report, its summary plot, and its
+    REPORT_EMBEDS sections, headings and links made relative to the doc."""
+    link = report.name  # the report folder sits beside the doc
+    text = (report / "index.md").read_text()
+    parts = dict(re.findall(r"^## (.+?)\n(.*?)(?=^## |\Z)", text, re.M | re.S))
+    where = os.path.relpath(report, ROOT)
+    shown = args[:-2] + ("--out", str(report) if where.startswith("..") else where)
+    lines = [f"`python -m ffmip report {' '.join(shown)}` ({seconds:.0f} s): the whole report is "
+             f"[{link}/index.md]({link}/index.md).", ""]
+    if (report / "figures" / "speed-error-summary.png").is_file():
+        lines += [f"![speed against error, all scenes]({link}/figures/speed-error-summary.png)", ""]
+    for title in REPORT_EMBEDS:
+        body = re.sub(r"^(#+) ", lambda m: "#" * min(len(m.group(1)) + 1, 4) + " ", parts[title].strip(), flags=re.M)
+        body = re.sub(r"\]\((figures|data)/", rf"]({link}/\1/", body)
+        lines += [f"### {title}", "", body, ""]
+    return "\n".join(lines)
 
 
 def git(*args: str) -> str:
@@ -175,8 +205,8 @@ def load() -> str:
         return "unknown"
 
 
-def document(quick: bool) -> str:
-    """The whole doc, running every section."""
+def document(quick: bool, report: Path) -> str:
+    """The whole doc, running every section (the report into folder ``report``)."""
     import ffmip
 
     started = datetime.datetime.now(datetime.timezone.utc)
@@ -184,12 +214,12 @@ def document(quick: bool) -> str:
     # The doc itself is the one file a run changes; any other change means the
     # figures belong to no commit.
     dirty = [line for line in git("status", "--porcelain", "--untracked-files=no").splitlines()
-             if not line.endswith("docs/performance.md")]
+             if not line.endswith("docs/performance.md") and "docs/report/" not in line]
     load_start = load()
     bodies = []
     total = 0.0
     for section in SECTIONS:
-        body, seconds = run_section(section, quick)
+        body, seconds = run_section(section, quick, report)
         total += seconds
         bodies.append(f"## {section.title}\n\n{section.intro}\n\n{body}")
     command = "./run perfdoc" + (" --quick" if quick else "")
@@ -221,8 +251,8 @@ def main() -> int:
     ap.add_argument("--out", default=str(ROOT / "docs" / "performance.md"), help="the file to write")
     ap.add_argument("--quick", action="store_true", help="tiny inputs, one run each: a smoke test")
     args = ap.parse_args()
-    text = document(args.quick)
     out = Path(args.out)
+    text = document(args.quick, out.resolve().parent / "report")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(text)

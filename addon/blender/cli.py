@@ -52,7 +52,8 @@ def _bake_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_commands(subparsers) -> None:
-    """Registers ``bake`` and ``demo`` on an argparse subparsers object."""
+    """Registers ``bake``, ``demo``, the farm's commands and ``report`` on an
+    argparse subparsers object."""
     p = subparsers.add_parser("bake", help="bake a .blend camera view with every filter mode (needs bpy)")
     _bake_arguments(p)
     p.set_defaults(func=run_bake)
@@ -66,6 +67,9 @@ def add_commands(subparsers) -> None:
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=run_demo)
     farm.add_commands(subparsers, _bake_arguments)
+    from .. import report  # bpy-free until it runs
+
+    report.add_command(subparsers)
 
 
 def _import_bpy():
@@ -173,7 +177,7 @@ def run_demo(args) -> int:
 
 
 def main(argv=None) -> int:
-    """Entry point of ``blender -c ffmip ...``: ``bake`` or ``demo``."""
+    """Entry point of ``blender -c ffmip ...``: ``bake``, ``demo``, ``report``, ..."""
     parser = argparse.ArgumentParser(prog="blender -b [FILE] -c ffmip", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     add_commands(sub)

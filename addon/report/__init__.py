@@ -22,7 +22,7 @@ from .._version import __version__
 from ..errors import BakeError, run_command
 from . import measure, page, speed_error, targets
 from . import scenes as scenes_module
-from .context import ReportContext, Section
+from .context import ReportContext, Section, progress_line
 from .peers import PEERS, peer_name
 
 DEFAULT_OUT = "ffmip-report"
@@ -81,11 +81,9 @@ def run(out, *, quick: bool, scenes: list[str] | None = None, peers: bool = True
     out = Path(out)
     modes = measure.modes(quick)
 
-    def progress(what):
-        print(f"[report {time.perf_counter() - t0:7.1f} s] {what}", file=sys.stderr, flush=True)
-
-    built = scenes_module.build(quick, scenes, modes, progress)
-    ctx = ReportContext(out, quick=quick, scenes=built.scenes, modes=modes, peers=PEERS if peers else [])
+    built = scenes_module.build(quick, scenes, modes, lambda what: progress_line(t0, what))
+    ctx = ReportContext(out, quick=quick, scenes=built.scenes, modes=modes, peers=PEERS if peers else [],
+                        started=t0)
     ctx.facts.update(bake_seconds=built.bake_seconds, bake_scene=built.bake_scene)
     measure.measures(ctx)
     body = []

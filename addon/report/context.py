@@ -178,10 +178,12 @@ class ReportContext:
     out: the report folder; quick: the quick variant (small scenes, few modes);
     scenes: the scenes, in page order; modes: ffmip's modes to compare (the
     reference is not among them); peers: peer modules (see
-    :mod:`ffmip.report.peers`), each asked once per scene.
+    :mod:`ffmip.report.peers`), each asked once per scene; started: the
+    ``time.perf_counter()`` the progress lines count from (default: now).
     """
 
-    def __init__(self, out: Path, *, quick: bool, scenes: list[Scene], modes: list[ModeSpec], peers=()):
+    def __init__(self, out: Path, *, quick: bool, scenes: list[Scene], modes: list[ModeSpec], peers=(),
+                 started: float | None = None):
         self.out = Path(out)
         self.quick = quick
         self.scenes = list(scenes)
@@ -203,7 +205,7 @@ class ReportContext:
             raise ValueError(f"mode labels must be unique, got {labels}")
         self._results: dict[tuple[str, str], ModeResult] = {}
         self._peer_results: dict[str, list[ModeResult]] = {}
-        self._start = time.perf_counter()
+        self._start = time.perf_counter() if started is None else started
 
     # ---- Results ----------------------------------------------------------------------
 
@@ -292,4 +294,9 @@ class ReportContext:
 
     def progress(self, what: str) -> None:
         """One line on stderr, with the seconds since the report started."""
-        print(f"[report {time.perf_counter() - self._start:7.1f} s] {what}", file=sys.stderr, flush=True)
+        progress_line(self._start, what)
+
+
+def progress_line(start: float, what: str) -> None:
+    """Prints "[report  12.3 s] what" on stderr: seconds since ``start`` (a ``time.perf_counter()``)."""
+    print(f"[report {time.perf_counter() - start:7.1f} s] {what}", file=sys.stderr, flush=True)

@@ -112,5 +112,11 @@ def test_every_target_has_a_status(out):
 
 
 def test_unknown_scene_is_a_clear_error(tmp_path, capsys):
-    assert report.main(["--quick", "--scenes", "nowhere", "--out", str(tmp_path)]) == 2
-    assert "unknown scene nowhere" in capsys.readouterr().err
+    from ffmip.__main__ import main
+    from ffmip.blender import cli
+
+    args = ["--quick", "--scenes", "nowhere", "--out", str(tmp_path)]
+    for command in (report.main, lambda a: main(["report", *a]), lambda a: cli.main(["report", *a])):
+        assert command(args) == 2
+        assert "unknown scene nowhere; the scenes are checkerboard" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())

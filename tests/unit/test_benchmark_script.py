@@ -66,9 +66,13 @@ def test_performance_doc_quick_run_writes_every_section(tmp_path):
     assert sections == [s.title for s in performance_doc.SECTIONS]
     body = dict(zip(sections, re.split(r"^## .+$", text, flags=re.M)[1:]))
     assert "Not run with `--quick`" in body["Instructions per pixel"]
-    # the scripts' headings sit below the sections'
-    assert re.search(r"^#### Claims and targets", body["Accuracy and speed of every mode"], re.M)
-    assert not re.search(r"^#{1,3} Claims", text, re.M)
+    # the report's run, its summary and targets below the section's heading, its links beside the doc
+    report = body["Accuracy and speed of every mode"]
+    if "Not run:" not in report:
+        assert re.search(r"^### Summary$", report, re.M) and re.search(r"^### Targets and the paper", report, re.M)
+        assert "(report/index.md)" in report and (tmp_path / "report" / "index.md").is_file()
+        for link in re.findall(r"\]\((report/[^)]+)\)", report):
+            assert (tmp_path / link).is_file(), link
     for title in ("Two threads against one", "MIP levels on huge pages"):
         assert "| mode |" in body[title] or "Not run:" in body[title], body[title]
     farm = body["Farm chunks"]
