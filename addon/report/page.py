@@ -10,6 +10,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 from pathlib import Path
 
 from .. import io
@@ -34,11 +35,17 @@ def jsonable(value):
     return value
 
 
+def anchor(title: str) -> str:
+    """A heading's anchor as GitHub makes it (lower case, punctuation
+    dropped, spaces to '-'); index.html's headings get the same ids."""
+    return re.sub(r"[^\w\- ]", "", title.lower()).replace(" ", "-")
+
+
 def markdown(title: str, preamble: str, sections: list[Section]) -> str:
     """index.md's text: the title, the preamble, a contents list, then each
     section as a level-2 heading and its body."""
     lines = [f"# {title}", "", preamble, "", "Contents: " + " · ".join(
-        f"[{s.title}](#{s.slug})" for s in sections), ""]
+        f"[{s.title}](#{anchor(s.title)})" for s in sections), ""]
     for s in sections:
         lines += [f"## {s.title}", "", s.markdown.rstrip(), ""]
     return "\n".join(lines)
@@ -46,15 +53,11 @@ def markdown(title: str, preamble: str, sections: list[Section]) -> str:
 
 def to_html(title: str, text: str) -> str:
     """index.html from index.md's text (the ``markdown`` package, tables on;
-    headings get ids equal to the sections' slugs, as the contents links)."""
+    headings get :func:`anchor` ids, as the contents links)."""
     import markdown as md
 
-    from .context import slug
-
-    def anchor(value, separator):
-        return slug(value)
-
-    body = md.markdown(text, extensions=["tables", "toc"], extension_configs={"toc": {"slugify": anchor}})
+    body = md.markdown(text, extensions=["tables", "toc"],
+                       extension_configs={"toc": {"slugify": lambda value, separator: anchor(value)}})
     return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
             f"<style>{STYLE}</style></head><body>\n{body}\n</body></html>\n")
 

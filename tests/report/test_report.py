@@ -46,6 +46,10 @@ def test_files_and_links(out):
         assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", link
         assert path.stat().st_size < 200_000, f"{link} is {path.stat().st_size} bytes"
     assert set(images) == {f"figures/{p.name}" for p in (out / "figures").iterdir()}
+    anchors = re.findall(r"\]\(#([^)]+)\)", md)
+    assert "targets-and-the-papers-claims" in anchors  # GitHub's anchor of the heading
+    for a in anchors:
+        assert f'id="{a}"' in html, a
     meta = _data(out, "report")
     for s in meta["sections"]:
         assert (out / s["data"]).is_file(), s
