@@ -121,7 +121,7 @@ def section(ctx: ReportContext) -> Section:
         data["points"][scene.key] = {k: {"ns_per_pixel": x, "rmse": y} for k, (x, y) in points.items()}
         path = ctx.figure(f"speed-error-{scene.slug}")
         _plot(path, f"{scene.key}: {scene.title} ({scene.pixel_count} px)", points, families, front,
-              "ns per pixel, one thread (log)", "RMSE vs reference, masked pixels (log)")
+              "ns per pixel, one thread (log)", "RMSE vs reference, masked pixels (scene-linear, log)")
         lines += [f"### {scene.key}", "", f"![speed against error on {scene.key}](figures/{path.name})", "",
                   "Pareto front: " + ", ".join(f"{k} ({points[k][0]:.0f} ns, {points[k][1]:.4f})" for k in front), ""]
     summary = _summary(table)
