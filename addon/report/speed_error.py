@@ -70,8 +70,8 @@ def _plot(path, title: str, points: dict, families: dict, front: list[str], xlab
     fx = [points[k][0] for k in front]
     fy = [points[k][1] for k in front]
     ax.step(fx, fy, where="post", color="#555555", linewidth=1.0, linestyle="--", zorder=2, label="Pareto front")
-    for k in front:
-        ax.annotate(k, points[k], textcoords="offset points", xytext=(4, 3), fontsize=6.5)
+    for i, k in enumerate(front):  # neighbours on the front alternate above and below, to keep names apart
+        ax.annotate(k, points[k], textcoords="offset points", xytext=(4, 3 if i % 2 == 0 else -9), fontsize=6.5)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(xlabel)

@@ -220,7 +220,11 @@ def toml_target(ctx: ReportContext, table: dict, target: metrics.Target) -> dict
     if per_sharp:
         how += f"; sharper (high-frequency energy) on {sum(per_sharp.values())} of {len(per_sharp)} image scenes"
     if bad or failing:
-        why = _why(table, target, sorted(set(bad) | set(failing)))
+        failed = sorted(set(bad) | set(failing),  # the worst first; a scene failing sharpness alone last
+                        key=lambda k: -_closeness(target, per[k]) if k in per else math.inf)
+        why = _why(table, target, failed[:1])
+        if len(failed) > 1:
+            why += f"; also missed on {', '.join(failed[1:])}"
     return _row(target.id, target.text, target.source, bound, status, per[worst], worst, per, how, why)
 
 
