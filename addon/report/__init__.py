@@ -12,9 +12,9 @@ bpy and matplotlib are imported only when a report runs.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
@@ -34,8 +34,6 @@ SECTIONS = [speed_error.section, measure.section]
 
 
 def _require(module: str, hint: str):
-    import importlib
-
     try:
         return importlib.import_module(module)
     except ImportError:
