@@ -151,6 +151,13 @@ class Bake:
         return [m for m in self.modes if frame not in self.result.kept.get(m, ())]
 
     @property
+    def mip(self) -> api.MipMap:
+        """The texture's MIP map, built by :meth:`prepare`."""
+        if self._mip is None:
+            raise RuntimeError("Bake.prepare() must run before Bake.mip")
+        return self._mip
+
+    @property
     def steps(self) -> int:
         """Steps in all: per frame left to do, its footprints and each mode to do."""
         return sum(len(todo) + 1 for todo in map(self.todo, self.frames) if todo)

@@ -107,7 +107,8 @@ def _bake_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_commands(subparsers, *, inside_blender: bool = False) -> None:
-    """Registers ``bake`` and ``demo`` on an argparse subparsers object;
+    """Registers ``bake``, ``demo``, the farm's commands and ``report`` on an
+    argparse subparsers object;
     ``inside_blender``: for ``blender -c ffmip``, where ``bake`` may bake the
     file already open (``python -m ffmip bake`` needs a .blend)."""
     p = subparsers.add_parser("bake", help="bake a .blend camera view with every filter mode (needs bpy)",
@@ -130,6 +131,9 @@ def add_commands(subparsers, *, inside_blender: bool = False) -> None:
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=run_demo)
     farm.add_commands(subparsers, _bake_arguments)
+    from .. import report  # bpy-free until it runs
+
+    report.add_command(subparsers)
 
 
 def _import_bpy():
@@ -287,7 +291,7 @@ def run_demo(args) -> int:
 
 
 def main(argv=None) -> int:
-    """Entry point of ``blender -c ffmip ...``: ``bake`` or ``demo``."""
+    """Entry point of ``blender -c ffmip ...``: ``bake``, ``demo``, ``report``, ..."""
     parser = argparse.ArgumentParser(prog="blender -b [FILE] -c ffmip",
                                      description="ffmip's bake and demo inside Blender (see python -m ffmip --help)")
     sub = parser.add_subparsers(dest="command", required=True)
