@@ -11,6 +11,8 @@ appears:
   0), the pixels where the filters differ and errors are compared;
 - :func:`ratio`: a measurement over the same measurement of a baseline, from
   the same run;
+- :func:`path_distribution`: the share of pixels per filter path, grouped as
+  the paper's Fig. 9 counts them (:data:`FIG9`);
 - :func:`targets`: the paper's claims and the project's accuracy and speed
   targets, read from ``targets.toml`` beside this module (the one place they
   are written down).
@@ -26,6 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from ._native import FilterPath
 
 TARGETS_FILE = Path(__file__).with_name("targets.toml")
 
@@ -84,6 +88,38 @@ def ratio(value: float, baseline: float) -> float:
     """value / baseline, both measured in the same run; NaN where the
     baseline is 0 (e.g. the reference's error against itself)."""
     return value / baseline if baseline != 0 else math.nan
+
+
+#: The paper's Fig. 9 distribution (section 3): pixel counts.
+FIG9 = {"pixels": 275_334, "trilinear": 246_678, "ffm": 28_656, "two_windows": 8_836}
+
+
+def path_distribution(paths: np.ndarray) -> dict:
+    """The share of pixels per path group, from FilterResult.path (N,) uint8.
+
+    Returns a dict of fractions (0..1): "trilinear" (bilinear and trilinear),
+    "ffm" (one window), "two_windows", "ffm_total" (everything that is not
+    trilinear, as the paper counts FFM), and "other", a dict of the remaining
+    paths by ffmip.FilterPath name (collapsed, midline, level fallback, ...).
+    """
+    trilinear = {int(FilterPath.BILINEAR), int(FilterPath.TRILINEAR)}
+    one, two = int(FilterPath.FFM), int(FilterPath.FFM_TWO_WINDOWS)
+    paths = np.asarray(paths)
+    n = max(len(paths), 1)
+    counts = np.bincount(paths.astype(np.int64), minlength=256)
+    tri = sum(int(counts[c]) for c in trilinear)
+    other = {FilterPath(c).name: int(counts[c]) / n for c in np.flatnonzero(counts)
+             if c not in trilinear and c not in (one, two)}
+    return {"trilinear": tri / n, "ffm": int(counts[one]) / n, "two_windows": int(counts[two]) / n,
+            "ffm_total": 1 - tri / n, "other": other}
+
+
+def fig9_distribution() -> dict:
+    """Fig. 9's fractions in :func:`path_distribution`'s keys ("ffm" is FFM
+    less its two-window pixels)."""
+    n = FIG9["pixels"]
+    return {"trilinear": FIG9["trilinear"] / n, "ffm": (FIG9["ffm"] - FIG9["two_windows"]) / n,
+            "two_windows": FIG9["two_windows"] / n, "ffm_total": FIG9["ffm"] / n, "other": {}}
 
 
 @dataclass(frozen=True)

@@ -49,9 +49,10 @@ import numpy as np  # noqa: E402
 
 import ffmip  # noqa: E402
 from ffmip import metrics, synthetic  # noqa: E402
+from ffmip.metrics import FIG9 as PAPER  # noqa: E402
+from ffmip.metrics import fig9_distribution as paper_distribution  # noqa: E402
+from ffmip.metrics import path_distribution as distribution  # noqa: E402
 
-#: Fig. 9's distribution: pixel counts.
-PAPER = {"pixels": 275_334, "trilinear": 246_678, "ffm": 28_656, "two_windows": 8_836}
 #: The demo scene's texture: size in texels, checker squares a side.
 TEXTURE, SQUARES = 1024, 16
 
@@ -76,37 +77,6 @@ CANDIDATES = [
     for iso in (1.5, 2.0, 3.0, 4.0, 6.0) for tw in (1.0, 4.0, 8.0, 16.0) for snap in ("midpoint", "integer")
     for mw in (0.0, 1.0, 2.0)
 ]
-
-_TRILINEAR = {int(ffmip.FilterPath.BILINEAR), int(ffmip.FilterPath.TRILINEAR)}
-_FFM = int(ffmip.FilterPath.FFM)
-_TWO = int(ffmip.FilterPath.FFM_TWO_WINDOWS)
-
-
-def distribution(paths: np.ndarray) -> dict:
-    """The share of pixels per path group, from FilterResult.path (N,) uint8.
-
-    Returns a dict of fractions (0..1): "trilinear" (bilinear and trilinear),
-    "ffm" (one window), "two_windows", "ffm_total" (everything that is not
-    trilinear, as the paper counts FFM), and "other", a dict of the remaining
-    paths by ffmip.FilterPath name (collapsed, midline, level fallback, ...).
-    """
-    paths = np.asarray(paths)
-    n = max(len(paths), 1)
-    counts = np.bincount(paths.astype(np.int64), minlength=256)
-    tri = sum(int(counts[c]) for c in _TRILINEAR)
-    other = {ffmip.FilterPath(c).name: int(counts[c]) / n for c in np.flatnonzero(counts)
-             if c not in _TRILINEAR and c not in (_FFM, _TWO)}
-    return {"trilinear": tri / n, "ffm": int(counts[_FFM]) / n, "two_windows": int(counts[_TWO]) / n,
-            "ffm_total": 1 - tri / n, "other": other}
-
-
-def paper_distribution() -> dict:
-    """Fig. 9's fractions in :func:`distribution`'s keys ("ffm" is FFM less
-    its two-window pixels)."""
-    n = PAPER["pixels"]
-    return {"trilinear": PAPER["trilinear"] / n, "ffm": (PAPER["ffm"] - PAPER["two_windows"]) / n,
-            "two_windows": PAPER["two_windows"] / n, "ffm_total": PAPER["ffm"] / n, "other": {}}
-
 
 def scene_quads(kind: str, size: int = 600) -> tuple[np.ndarray, str]:
     """The demo view's masked footprints (N, 4, 2) and a label saying where
