@@ -15,14 +15,15 @@ from __future__ import annotations
 
 from .. import metrics, tables
 from .context import ReportContext, Section
-from .plotting import ADAPTIVE, link, pyplot, save, scene_of
-from .speed_error import PALETTE
+from .plotting import ADAPTIVE, COLOURS, link, pyplot, save, scene_of
 
 #: "Agrees with the paper": within this many percentage points, per share.
 TOLERANCE_POINTS = {"trilinear": 2.0, "ffm_total": 2.0, "two_windows": 1.5}
-#: The rows of the distribution table: (key of path_distribution, name).
+#: The rows compared with the paper: (key, name). "one_window" is the
+#: paper's FFM less its two-window pixels: every FFM path but two windows.
 ROWS = (("trilinear", "trilinear (bilinear included)"), ("ffm_total", "FFM, every path"),
-        ("ffm", "FFM, one window"), ("two_windows", "FFM, two windows (M to 2 M texels)"))
+        ("one_window", "FFM with M texels (every path but two windows)"),
+        ("two_windows", "FFM, two windows (M to 2 M texels)"))
 
 
 def pixel_distribution(ctx: ReportContext, scene) -> dict:
@@ -32,6 +33,8 @@ def pixel_distribution(ctx: ReportContext, scene) -> dict:
     r = ctx.result(scene, ADAPTIVE)
     ours = metrics.path_distribution(r.path)
     paper = metrics.fig9_distribution()
+    ours["one_window"] = ours["ffm_total"] - ours["two_windows"]
+    paper["one_window"] = paper["ffm"]
     delta = {k: 100 * (ours[k] - paper[k]) for k, _ in ROWS}
     return {
         "scene": scene.key,
@@ -54,8 +57,9 @@ def _distribution_table(d) -> list[str]:
         p, o = d["paper"][key], d["ours"][key]
         lines.append(f"| {name} | {round(p * pn):,} | {100 * p:.1f} | {round(o * n):,} | {100 * o:.1f} "
                      f"| {d['delta_points'][key]:+.1f} |")
-    for name, share in sorted(d["ours"]["other"].items()):
-        lines.append(f"| of FFM: {name.lower()} | — | — | {round(share * n):,} | {100 * share:.1f} | |")
+    parts = {"ffm (through the tables)": d["ours"]["ffm"], **{k.lower(): v for k, v in d["ours"]["other"].items()}}
+    for name, share in parts.items():
+        lines.append(f"| of those with M texels: {name} | — | — | {round(share * n):,} | {100 * share:.1f} | |")
     return lines
 
 
@@ -68,7 +72,7 @@ def _distribution_figure(ctx, d):
         values = [shares[k] for k, _ in parts] + [sum(shares["other"].values())]
         names = [name for _, name in parts] + ["FFM other paths"]
         for k, (v, name) in enumerate(zip(values, names)):
-            ax.barh(row, 100 * v, left=100 * left, color=PALETTE[k], label=name if row == 0 else None)
+            ax.barh(row, 100 * v, left=100 * left, color=COLOURS[k], label=name if row == 0 else None)
             left += v
     ax.set_yticks([0, 1], ["paper (Fig. 9)", "this run"])
     ax.set_xlabel("share of the filtered pixels (%)")

@@ -22,8 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .context import ReportContext, Section
-from .plotting import PAPER_MODES, fmt, link, pyplot, save, scene_of
-from .speed_error import PALETTE
+from .plotting import COLOURS, PAPER_MODES, fmt, link, pyplot, save, scene_of
 
 #: At most this many points of a sequence are drawn (every k-th pixel).
 MAX_POINTS = 40_000
@@ -64,7 +63,8 @@ def switch_scanlines(means: np.ndarray, levels: range) -> dict[int, int | None]:
 
 
 def measure(ctx: ReportContext, scene) -> dict:
-    """The section's numbers on ``scene`` (JSON-able)."""
+    """The section's numbers on ``scene`` (JSON-able), and under "_" keys
+    the pixel order and each mode's levels in it (for the figures)."""
     order, scanline = pixel_order(scene.size, scene.pixels)
     height = scene.size[0]
     levels = {s.label: ctx.result(scene, s).level[order].astype(np.float64) for s in PAPER_MODES}
@@ -80,7 +80,7 @@ def measure(ctx: ReportContext, scene) -> dict:
         "switch_scanline": {label: switch_scanlines(m, range(1, top + 1)) for label, m in means.items()},
         "scanline_mean": {label: [None if np.isnan(x) else round(float(x), 4) for x in m] for label, m in means.items()},
         "_levels": levels,
-        "_scanline": scanline,
+        "_order": order,
     }
 
 
@@ -91,7 +91,7 @@ def _sequence_figure(ctx, scene, d):
     n = d["pixels"]
     step = max(1, -(-n // MAX_POINTS))
     x = np.arange(0, n, step)
-    for ax, label, colour in zip(axes, labels, PALETTE):
+    for ax, label, colour in zip(axes, labels, COLOURS):
         ax.plot(x, d["_levels"][label][::step], lw=0.4, color=colour)
         ax.set_title(label, fontsize=8, loc="left")
         ax.set_ylabel("MIP level", fontsize=7)
@@ -107,7 +107,7 @@ def _sequence_figure(ctx, scene, d):
 def _scanline_figure(ctx, scene, d):
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 3.4))
-    for s, colour in zip(PAPER_MODES, PALETTE):
+    for s, colour in zip(PAPER_MODES, COLOURS):
         m = np.array([np.nan if v is None else v for v in d["scanline_mean"][s.label]])
         ax.plot(np.arange(len(m)), m, lw=1.1, color=colour, label=s.label)
     ax.set_xlabel("scanline from the top (pixels)")
@@ -122,8 +122,7 @@ def _scanline_figure(ctx, scene, d):
 def _map_figure(ctx, scene, d):
     plt = pyplot()
     h, w = scene.size
-    order, _ = pixel_order(scene.size, scene.pixels)
-    flat = scene.pixels[order]
+    flat = scene.pixels[d["_order"]]
     top = max(float(v.max()) for v in d["_levels"].values())
     fig, axes = plt.subplots(1, len(PAPER_MODES), figsize=(2.1 * len(PAPER_MODES) + 0.8, 2.5))
     for ax, s in zip(axes, PAPER_MODES):

@@ -17,7 +17,7 @@ import numpy as np
 from ..comparison import LUMINANCE
 from .context import ModeSpec, ReportContext, Scene
 from .measure import tone_map
-from .speed_error import DPI
+from .speed_error import DPI, PALETTE
 
 #: The modes of the paper's figures 7-21, in its order.
 PAPER_MODES = (
@@ -30,6 +30,8 @@ PAPER_MODES = (
 #: The paper's policy beside them (its Fig. 9 distribution; the flicker target).
 ADAPTIVE = ModeSpec.of("ffm_adaptive")
 
+#: Line and bar colours: the palette without its yellow, too faint on white for thin lines.
+COLOURS = tuple(c for c in PALETTE if c != "#F0E442")
 #: A PNG above this many bytes is written again with a 256-colour palette.
 MAX_BYTES = 200_000
 

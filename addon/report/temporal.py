@@ -24,6 +24,7 @@ The views need bpy (``ffmip.blender.scenes`` and
 
 from __future__ import annotations
 
+import itertools
 import math
 import weakref
 from dataclasses import dataclass
@@ -32,8 +33,7 @@ import numpy as np
 
 from .. import metrics, synthetic
 from .context import REFERENCE, ReportContext, Scene, Section
-from .plotting import ADAPTIVE, PAPER_MODES, fmt, link, luminance, pyplot, save, scene_of
-from .speed_error import PALETTE
+from .plotting import ADAPTIVE, COLOURS, PAPER_MODES, fmt, link, luminance, pyplot, save, scene_of
 
 #: The diagonal view: the checkerboard camera turned this far about the vertical.
 YAW_DEG = 45.0
@@ -197,7 +197,7 @@ def _histogram_figure(ctx, d, name, title):
     fig, axes = plt.subplots(rows, cols, figsize=(8.4, 2.3 * rows), sharex=True, sharey=True, layout="constrained")
     edges = np.asarray(d["bin_edges"])
     ref = d["modes"][REFERENCE.label]["histogram"]
-    for ax, label, colour in zip(axes.ravel(), labels, PALETTE):
+    for ax, label, colour in zip(axes.ravel(), labels, itertools.cycle(COLOURS)):
         ax.stairs(ref, edges, color="#999999", lw=1.0, label="reference")
         ax.stairs(d["modes"][label]["histogram"], edges, color=colour, lw=1.2, label=label)
         ax.axvline(TAIL, color="#000000", lw=0.5, ls=":")
@@ -244,7 +244,7 @@ def _flicker_figure(ctx, measured):
     width = 0.8 / len(measured)
     for k, (name, d) in enumerate(measured.items()):
         x = np.arange(len(labels)) + (k - (len(measured) - 1) / 2) * width
-        ax.bar(x, [d["modes"][lab]["flicker"] for lab in labels], width, color=PALETTE[k], label=name)
+        ax.bar(x, [d["modes"][lab]["flicker"] for lab in labels], width, color=COLOURS[k % len(COLOURS)], label=name)
     ax.set_xticks(np.arange(len(labels)), labels, rotation=20, ha="right", fontsize=7)
     ax.set_ylabel("flicker (ratio)\nRMS(change - reference change)\n/ RMS(reference change)", fontsize=7)
     ax.legend(fontsize=7)

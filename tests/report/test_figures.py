@@ -157,8 +157,11 @@ def test_distribution_section(ctx):
     d = sec.data["distribution"]
     board = _board(ctx)
     paths = ffmip.filter(board.mip, board.quads, "ffm_adaptive").path
-    assert d["ours"] == metrics.path_distribution(paths)
     ours = d["ours"]
+    assert {k: v for k, v in ours.items() if k != "one_window"} == metrics.path_distribution(paths)
+    # the paper's "FFM with M texels" is its FFM less two windows; ours counts every other FFM path alike
+    assert ours["one_window"] == pytest.approx(ours["ffm_total"] - ours["two_windows"])
+    assert d["paper"]["one_window"] == pytest.approx((28_656 - 8_836) / 275_334)
     assert ours["trilinear"] + ours["ffm_total"] == pytest.approx(1.0)
     assert ours["ffm"] + ours["two_windows"] + sum(ours["other"].values()) == pytest.approx(ours["ffm_total"])
     assert d["paper_pixels"] == metrics.FIG9["pixels"]
