@@ -283,6 +283,10 @@ def section(ctx: ReportContext, pairs: dict[str, list[Pair]] | None = None) -> S
     animation; ``pairs``: {"diagonal": [one Pair], "animation": [Pairs]},
     default :func:`views` (bpy)."""
     title = "Temporal coherence (figs 19-21)"
+    if pairs is None and all(s.builder is None for s in ctx.scenes):
+        return Section(title, "This run has only synthetic footprint sets, no Blender scene: the diagonal view and "
+                       "the animation are built with bpy (run it with a scene such as --scenes checkerboard).",
+                       {"diagonal": None, "animation": None})
     pairs = views(ctx) if pairs is None else pairs
     measured = {}
     for name, p in pairs.items():

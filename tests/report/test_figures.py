@@ -151,6 +151,17 @@ def test_temporal_section_records_flicker_for_the_targets(ctx):
     assert "Flicker of ffm_adaptive M=16 midpoint" in sec.markdown
 
 
+def test_sections_without_their_scenes_say_so(tmp_path):
+    aniso = Scene("synthetic:aniso_4", "4:1 rectangles", (1, 50), synthetic.standard_sets(TEXTURE, 50)["aniso_4"],
+                  np.arange(50, dtype=np.int64), ffmip.MipMap(synthetic.checkerboard(TEXTURE, 8)), None, {}, None, 1)
+    bare = ReportContext(tmp_path, quick=True, scenes=[aniso], modes=[])
+    for module in (levels, panels, temporal):
+        sec = module.section(bare)
+        assert "This run has" in sec.markdown and not re.search(r"!\[", sec.markdown)
+    assert "table1" in distribution.section(bare).data  # Table 1 needs no scene
+    assert "flicker" not in bare.facts
+
+
 def test_distribution_section(ctx):
     sec = distribution.section(ctx)
     _links_resolve(ctx, sec)
