@@ -94,8 +94,10 @@ def ratio(value: float, baseline: float) -> float:
 FIG9 = {"pixels": 275_334, "trilinear": 246_678, "ffm": 28_656, "two_windows": 8_836}
 
 
-def path_distribution(paths: np.ndarray) -> dict:
-    """The share of pixels per path group, from FilterResult.path (N,) uint8.
+def path_distribution(paths: np.ndarray, weights: np.ndarray | None = None) -> dict:
+    """The share of pixels per path group, from FilterResult.path (N,) uint8;
+    with ``weights`` (N,) (e.g. each pixel's squared error), the share of
+    their sum instead.
 
     Returns a dict of fractions (0..1): "trilinear" (bilinear and trilinear),
     "ffm" (one window), "two_windows", "ffm_total" (everything that is not
@@ -104,13 +106,12 @@ def path_distribution(paths: np.ndarray) -> dict:
     """
     trilinear = {int(FilterPath.BILINEAR), int(FilterPath.TRILINEAR)}
     one, two = int(FilterPath.FFM), int(FilterPath.FFM_TWO_WINDOWS)
-    paths = np.asarray(paths)
-    n = max(len(paths), 1)
-    counts = np.bincount(paths.astype(np.int64), minlength=256)
-    tri = sum(int(counts[c]) for c in trilinear)
-    other = {FilterPath(c).name: int(counts[c]) / n for c in np.flatnonzero(counts)
+    counts = np.bincount(np.asarray(paths).astype(np.int64), weights=weights, minlength=256).astype(np.float64)
+    n = float(counts.sum()) or 1.0
+    tri = sum(float(counts[c]) for c in trilinear)
+    other = {FilterPath(c).name: float(counts[c]) / n for c in np.flatnonzero(counts)
              if c not in trilinear and c not in (one, two)}
-    return {"trilinear": tri / n, "ffm": int(counts[one]) / n, "two_windows": int(counts[two]) / n,
+    return {"trilinear": tri / n, "ffm": float(counts[one]) / n, "two_windows": float(counts[two]) / n,
             "ffm_total": 1 - tri / n, "other": other}
 
 

@@ -16,7 +16,8 @@ reference's difference) / RMS(reference's difference), over the colour
 channels of the pixels both images cover (0: it changes exactly as the
 exact box filter does). Beside it, the extent, the 99.9th percentile of
 |luminance difference|, and the share of pixels whose luminance changes by
-more than :data:`TAIL`.
+more than :data:`TAIL`; for ffm_adaptive, how much of its squared change
+error comes from the pixels it sends to FFM rather than trilinear.
 
 The views need bpy (``ffmip.blender.scenes`` and
 ``ffmip.blender.scene_footprints``); the measures take any :class:`Pair`.
@@ -100,7 +101,18 @@ def measure(ctx: ReportContext, pairs: list[Pair]) -> dict:
             "pixels": int(len(dl)),
             "histogram": np.histogram(np.minimum(dl, 1.0), edges)[0].tolist(),
         }
+        if spec.options is not None and spec.options.mode == "ffm_adaptive":
+            out["modes"][spec.label]["by_path"] = _by_path(ctx, pairs, spec, diffs, ref)
     return out
+
+
+def _by_path(ctx, pairs, spec, diffs, ref) -> dict:
+    """Where an adaptive mode's flicker comes from: the share of the shared
+    pixels per path group (the path of the view before the move) and the
+    share of the squared change error (flicker's numerator) they carry."""
+    paths = np.concatenate([ctx.result(p.before, spec).path[p.shared()[0]] for p in pairs])
+    error = np.concatenate([((d - r) ** 2).sum(axis=1) for d, r in zip(diffs, ref)])
+    return {"pixels": metrics.path_distribution(paths), "flicker_energy": metrics.path_distribution(paths, error)}
 
 
 # ---- The views (bpy) ------------------------------------------------------------------
@@ -271,10 +283,13 @@ def _statements(d) -> list[str]:
         + ", ".join(f"{lab} {fmt(r)}" for lab, r in extent.items())
         + f"; about the same (within {SAME:.0%}), as the paper finds: " + (", ".join(same) or "none") + "."
     )
-    for lab in [lab for lab in m if lab.startswith("ffm_adaptive")]:
+    for lab in [lab for lab in m if "by_path" in m[lab]]:
         a, t = m[lab]["flicker"], tri["flicker"]
+        px, energy = m[lab]["by_path"]["pixels"], m[lab]["by_path"]["flicker_energy"]
         out.append(f"Flicker of {lab} {fmt(a, 4)} against trilinear's {fmt(t, 4)}: "
-                   + ("at or below it." if a <= t else f"above it by {100 * (metrics.ratio(a, t) - 1):.1f} %."))
+                   + ("at or below it" if a <= t else f"above it by {100 * (metrics.ratio(a, t) - 1):.1f} %")
+                   + f". Its FFM paths (every path but trilinear and bilinear) filter {100 * px['ffm_total']:.1f} % "
+                   f"of the pixels and carry {100 * energy['ffm_total']:.1f} % of its squared change error.")
     return out
 
 

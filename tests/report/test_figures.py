@@ -127,9 +127,9 @@ def test_temporal_measures(ctx):
     assert ref["flicker"] == 0.0
     ib, ia = pair.shared()
 
-    def change(mode, **kw):
-        a = ffmip.filter(pair.after.mip, pair.after.quads[ia], mode, **kw).colors[:, :3].astype(np.float64)
-        return a - ffmip.filter(pair.before.mip, pair.before.quads[ib], mode, **kw).colors[:, :3]
+    def change(options):
+        a = ffmip.filter(pair.after.mip, pair.after.quads[ia], options).colors[:, :3].astype(np.float64)
+        return a - ffmip.filter(pair.before.mip, pair.before.quads[ib], options).colors[:, :3]
 
     r, t = change("reference"), change("trilinear")
     want = math.sqrt(float(((t - r) ** 2).sum()) / float((r * r).sum()))
@@ -137,6 +137,15 @@ def test_temporal_measures(ctx):
     for m in d["modes"].values():
         assert sum(m["histogram"]) == m["pixels"] == len(ib)
         assert 0 <= m["tail"] <= 1
+    # ffm_adaptive's flicker energy split by the path each pixel took before the move
+    adaptive = plotting.ADAPTIVE.options
+    paths = ffmip.filter(pair.before.mip, pair.before.quads[ib], adaptive).path
+    a = change(adaptive)
+    by_path = d["modes"][plotting.ADAPTIVE.label]["by_path"]
+    assert by_path["pixels"] == metrics.path_distribution(paths)
+    energy = ((a - r) ** 2).sum(axis=1)
+    tri = np.isin(paths, [int(ffmip.FilterPath.BILINEAR), int(ffmip.FilterPath.TRILINEAR)])
+    assert by_path["flicker_energy"]["trilinear"] == pytest.approx(energy[tri].sum() / energy.sum(), rel=1e-6)
     # no move: nothing changes, and flicker is undefined (the reference does not change either)
     still = temporal.Pair(pair.before, pair.before)
     s = temporal.measure(ctx, [still])
