@@ -46,6 +46,10 @@ def test_files_and_links(out):
         assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", link
         assert path.stat().st_size < 200_000, f"{link} is {path.stat().st_size} bytes"
     assert set(images) == {f"figures/{p.name}" for p in (out / "figures").iterdir()}
+    anchors = re.findall(r"\]\(#([^)]+)\)", md)
+    assert "targets-and-the-papers-claims" in anchors  # GitHub's anchor of the heading
+    for a in anchors:
+        assert f'id="{a}"' in html, a
     meta = _data(out, "report")
     for s in meta["sections"]:
         assert (out / s["data"]).is_file(), s
@@ -112,5 +116,11 @@ def test_every_target_has_a_status(out):
 
 
 def test_unknown_scene_is_a_clear_error(tmp_path, capsys):
-    assert report.main(["--quick", "--scenes", "nowhere", "--out", str(tmp_path)]) == 2
-    assert "unknown scene nowhere" in capsys.readouterr().err
+    from ffmip.__main__ import main
+    from ffmip.blender import cli
+
+    args = ["--quick", "--scenes", "nowhere", "--out", str(tmp_path)]
+    for command in (report.main, lambda a: main(["report", *a]), lambda a: cli.main(["report", *a])):
+        assert command(args) == 2
+        assert "unknown scene nowhere; the scenes are checkerboard" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
