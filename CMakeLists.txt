@@ -61,10 +61,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCH
   target_compile_options(_native PRIVATE -march=x86-64-v2)
 endif()
 
-# The bpy-free package ffmip is the addon/ folder's Python files plus _native;
+# The bpy-free package ffmip is the addon/ folder's Python files plus _native
+# (and the OpenImageIO peer's harness source, which the report compiles);
 # the Blender extension's stub and manifest are staged by tools/package.py.
 install(TARGETS _native DESTINATION ffmip)
 install(DIRECTORY addon/ DESTINATION ffmip
-  FILES_MATCHING PATTERN "*.py" PATTERN "*.toml"
+  FILES_MATCHING PATTERN "*.py" PATTERN "*.toml" PATTERN "oiio_texture.cpp"
   PATTERN "native" EXCLUDE PATTERN "__pycache__" EXCLUDE
   PATTERN "extension" EXCLUDE PATTERN "blender_manifest.toml" EXCLUDE)
