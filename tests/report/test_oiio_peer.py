@@ -164,3 +164,9 @@ def test_missing_library_says_what_to_install(monkeypatch, tmp_path):
     monkeypatch.setenv("PKG_CONFIG_PATH", "")
     with pytest.raises(PeerUnavailable, match="apt-get install libopenimageio-dev"):
         oiio.harness()
+
+
+def test_widest_simd_names_the_widest_extension():
+    assert oiio.widest_simd("sse2,sse3,ssse3,sse41,sse42,avx,avx2,fma,f16c,popcnt") == "avx2"
+    assert oiio.widest_simd("sse2,sse3,avx512f,avx512dq,avx,avx2") == "avx512f"
+    assert oiio.widest_simd("neon") == "neon"

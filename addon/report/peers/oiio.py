@@ -161,6 +161,19 @@ def library() -> dict:
     return json.loads(run.stdout)
 
 
+#: x86 vector extensions, narrowest first, for :func:`widest_simd`.
+SIMD_ORDER = ("sse2", "sse3", "ssse3", "sse41", "sse42", "avx", "avx2", "avx512f")
+
+
+def widest_simd(features: str) -> str:
+    """The widest x86 vector extension in OIIO's comma-separated ``hw:simd``
+    list ("sse2,...,avx2,avx512f,fma" -> "avx512f"); the list itself where
+    it names none of :data:`SIMD_ORDER` (another architecture)."""
+    have = set(features.split(","))
+    known = [x for x in SIMD_ORDER if x in have]
+    return known[-1] if known else features
+
+
 def write_texture(mip: api.MipMap, path: str | os.PathLike) -> Path:
     """Writes ``mip``'s level 0 to ``path`` as OIIO's tiled float MIPmap
     (``make_texture``, box filter), rows flipped so that file scanline 0 is
@@ -297,7 +310,7 @@ def results(ctx: ReportContext, scene: Scene, modes: tuple[OIIOMode, ...] = MODE
     for m in modes:
         ns = statistics.median(runs[m.label])
         notes = (f"OpenImageIO {info['header_version']} TextureSystem, {m.settings}; library built for SIMD "
-                 f"{info['simd']} only (this CPU: {info['hw_simd']}); one thread, median of {repeats} passes "
+                 f"{info['simd']} only (this CPU has {widest_simd(info['hw_simd'])}); one thread, median of {repeats} passes "
                  f"after a warm-up; ffmip trilinear in the same rounds: {ffmip_ns:.1f} ns/pixel "
                  f"(OIIO {ns / ffmip_ns:.2f}x its time); {pyramid}")
         out.append(ModeResult(m.spec, colors[m.label], ns_per_pixel_1=ns, notes=notes))
