@@ -151,6 +151,23 @@ def test_results_follow_the_peer_protocol(harness, tmp_path):
     assert err["OIIO aniso 16 bilinear"] < err["OIIO trilinear"], err
 
 
+def test_the_cache_holds_the_whole_texture_while_timing(harness):
+    mip = ffmip.MipMap(multiscale_checkerboard(512))
+    rng = np.random.default_rng(6)
+    quads = np.concatenate([squares(rng.random((2000, 2)), side) for side in (0.5 / 512, 4 / 512, 64 / 512)])
+    with oiio.Session(oiio.texture_for(mip), quads, 1, "repeat", "repeat") as s:
+        for m in oiio.MODES:
+            s.time(m.harness)  # the untimed pass and one timed pass
+        warm = s.stats()
+        for m in oiio.MODES:
+            s.time(m.harness, 2)
+        after = s.stats()
+    # Level 0 alone is 64 tiles of 64^2 (the sub-texel squares read all of
+    # it); every tile was read once, and none again while timing.
+    assert warm["tiles_created"] > 64 and warm["bytes_read"] > 512 * 512 * 4
+    assert after == warm and after["redundant_tiles"] == 0
+
+
 def test_bad_mode_is_an_error_that_names_it(harness):
     mip = ffmip.MipMap(np.ones((4, 4, 1), np.float32))
     with oiio.Session(oiio.texture_for(mip), squares(np.full((1, 2), 0.5), 0.25), 1, "repeat", "repeat") as s:

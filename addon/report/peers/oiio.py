@@ -272,6 +272,11 @@ class Session:
         first call for a mode makes one untimed pass first."""
         return [float(x) for x in self._answer(f"time {mode} {repeats}").split()]
 
+    def stats(self) -> dict:
+        """The texture cache's counts so far: ``tiles_created``,
+        ``redundant_tiles`` (read again after an eviction) and ``bytes_read``."""
+        return json.loads(self._answer("stats"))
+
 
 # ---- The peer ----------------------------------------------------------------------------
 

@@ -18,6 +18,9 @@
 //         time MODE REPEATS   REPEATS timed passes (the first time MODE is
 //                             timed, after one untimed pass); answers their
 //                             ns per pixel, space-separated
+//         stats               the texture cache's counts, one JSON line:
+//                             tiles_created, redundant_tiles (tiles read
+//                             again after eviction), bytes_read
 //       MODE: "trilinear" (MipModeTrilinear, InterpBilinear) or
 //       "aniso<N>-<interp>" (MipModeAniso, anisotropic = N, interp one of
 //       closest, bilinear, bicubic, smartbicubic). End of input ends it.
@@ -214,10 +217,23 @@ public:
             }
             return times.str();
         }
-        throw Failure("commands are 'colors MODE OUT' and 'time MODE REPEATS', got '" + line + "'");
+        if (command == "stats" && mode.empty()) return stats();
+        throw Failure("commands are 'colors MODE OUT', 'time MODE REPEATS' and 'stats', got '" + line + "'");
     }
 
 private:
+    std::string stats() {
+        int tiles = 0;
+        int64_t redundant = 0, bytes = 0;
+        ts_->getattribute("stat:tiles_created", tiles);
+        ts_->get_texture_info(handle_, thread_, 0, ustring("stat:redundant_tiles"), TypeInt64, &redundant);
+        ts_->get_texture_info(handle_, thread_, 0, ustring("stat:bytesread"), TypeInt64, &bytes);
+        std::ostringstream out;
+        out << "{\"tiles_created\": " << tiles << ", \"redundant_tiles\": " << redundant
+            << ", \"bytes_read\": " << bytes << "}";
+        return out.str();
+    }
+
     // One pixel: the centre and the full pixel-to-pixel derivatives from the
     // quad (the same centre and edge mid-point derivatives as ffmip's
     // footprint.h), t = 1 - v, then one texture call.
