@@ -52,8 +52,8 @@ def multiscale_checkerboard(n: int = 256) -> np.ndarray:
 
 def peer_scene(mip: ffmip.MipMap, quads: np.ndarray) -> Scene:
     n = len(quads)
-    return Scene(name="synthetic:oiio", title="OIIO test", size=(1, n), quads=quads, pixels=np.arange(n, dtype=np.int64),
-                 mip=mip, builder=None, builder_args={}, image_name=None, frame=0)
+    return Scene(name="synthetic:oiio", title="OIIO test", size=(1, n), quads=quads,
+                 pixels=np.arange(n, dtype=np.int64), mip=mip, builder=None, builder_args={}, image_name=None, frame=0)
 
 
 @pytest.mark.parametrize("shape", [(256, 256, 4), (64, 128, 3), (32, 16, 1)])
@@ -174,6 +174,11 @@ def test_bad_mode_is_an_error_that_names_it(harness):
         with pytest.raises(RuntimeError, match="bicubical"):
             s.colors("aniso16-bicubical")
         assert s.colors("trilinear").shape == (1, 1)  # the session goes on
+
+
+def test_a_harness_that_cannot_start_says_why(harness, tmp_path):
+    with pytest.raises(RuntimeError, match=r"oiio_texture ended \(status 1\): .*cannot open texture"):
+        oiio.Session(tmp_path / "missing.tx", squares(np.full((1, 2), 0.5), 0.25), 1, "repeat", "repeat")
 
 
 def test_missing_library_says_what_to_install(monkeypatch, tmp_path):

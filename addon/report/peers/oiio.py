@@ -128,9 +128,10 @@ def harness() -> Path:
     """
     version = _pkg_config("--modversion")
     flags = _pkg_config("--cflags", "--libs").split()
-    compiler = os.environ.get("CXX") or shutil.which("c++") or shutil.which("g++")
+    compiler = shutil.which(os.environ.get("CXX") or "c++") or shutil.which("g++")
     if not compiler:
-        raise PeerUnavailable("no C++ compiler to build the OpenImageIO harness: apt-get install g++")
+        raise PeerUnavailable(f"no C++ compiler ({os.environ.get('CXX') or 'c++'}) to build the OpenImageIO harness: "
+                              "apt-get install g++")
     compiler_version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout
     digest = hashlib.sha256("\0".join([SOURCE.read_text(), version, *flags, compiler_version]).encode())
     key = digest.hexdigest()[:16]
@@ -228,12 +229,18 @@ class Session:
         self.n, self.channels = len(quads), channels
         self._folder = Path(tempfile.mkdtemp(prefix="session-", dir=_scratch_dir()))
         quads.tofile(self._folder / "quads.f64")
+        # stderr to a file: a pipe nobody reads could fill and stall the harness.
+        self._stderr = open(self._folder / "stderr.txt", "w+")
         self._proc = subprocess.Popen(
             [str(harness()), "serve", str(tx), str(self._folder / "quads.f64"), wrap_u, wrap_v],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1)
-        ready = self._answer()
-        if ready != f"ready {self.n}":
-            raise RuntimeError(f"oiio_texture serve: expected 'ready {self.n}', got {ready!r}")
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, text=True, bufsize=1)
+        try:
+            ready = self._answer()
+            if ready != f"ready {self.n}":
+                raise RuntimeError(f"oiio_texture serve: expected 'ready {self.n}', got {ready!r}")
+        except BaseException:
+            self.close()
+            raise
 
     def __enter__(self) -> "Session":
         return self
@@ -246,7 +253,7 @@ class Session:
             self._proc.stdin.close()
             self._proc.wait(timeout=60)
         self._proc.stdout.close()
-        self._proc.stderr.close()
+        self._stderr.close()
         shutil.rmtree(self._folder, ignore_errors=True)
 
     def _answer(self, command: str | None = None) -> str:
@@ -255,7 +262,9 @@ class Session:
             self._proc.stdin.flush()
         line = self._proc.stdout.readline()
         if not line:
-            raise RuntimeError(f"oiio_texture ended: {self._proc.stderr.read().strip()}")
+            self._proc.wait(timeout=60)
+            self._stderr.seek(0)
+            raise RuntimeError(f"oiio_texture ended (status {self._proc.returncode}): {self._stderr.read().strip()}")
         line = line.strip()
         if line.startswith("error:"):
             raise RuntimeError(f"oiio_texture {command!r}: {line}")
@@ -290,7 +299,11 @@ def results(ctx: ReportContext, scene: Scene, modes: tuple[OIIOMode, ...] = MODE
     Raises:
         PeerUnavailable: OpenImageIO's development files or a C++ compiler
             are missing (see :func:`harness`).
+
+    A scene without pixels gives no results.
     """
+    if scene.pixel_count == 0:
+        return []
     info = library()
     ctx.progress(f"OpenImageIO {info['version']} TextureSystem on {scene.key}: {len(modes)} modes")
     repeats = QUICK_REPEATS if ctx.quick else FULL_REPEATS
@@ -315,8 +328,8 @@ def results(ctx: ReportContext, scene: Scene, modes: tuple[OIIOMode, ...] = MODE
     for m in modes:
         ns = statistics.median(runs[m.label])
         notes = (f"OpenImageIO {info['header_version']} TextureSystem, {m.settings}; library built for SIMD "
-                 f"{info['simd']} only (this CPU has {widest_simd(info['hw_simd'])}); one thread, median of {repeats} passes "
-                 f"after a warm-up; ffmip trilinear in the same rounds: {ffmip_ns:.1f} ns/pixel "
+                 f"{info['simd']} only (this CPU has {widest_simd(info['hw_simd'])}); one thread, median of "
+                 f"{repeats} passes after a warm-up; ffmip trilinear in the same rounds: {ffmip_ns:.1f} ns/pixel "
                  f"(OIIO {ns / ffmip_ns:.2f}x its time); {pyramid}")
         out.append(ModeResult(m.spec, colors[m.label], ns_per_pixel_1=ns, notes=notes))
     return out
