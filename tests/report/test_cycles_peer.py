@@ -1,0 +1,170 @@
+"""ffmip.report.peers.cycles: Cycles renders of a 48 x 48 checkerboard view,
+their pixels in the Scene's order, their convergence toward ffmip's
+reference, and the samples-to-match interpolation."""
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+import ffmip
+from conftest import require
+from ffmip import synthetic
+from ffmip.metrics import rmse
+from ffmip.report.context import ModeSpec, ReportContext, Scene
+from ffmip.report.peers import PeerUnavailable, cycles
+
+SIZE = 48
+
+
+def _scene(size=SIZE, texture=256) -> Scene:
+    """The checkerboard builder's view as the report's Scene: masked pixels
+    in row-major order, row 0 at the bottom."""
+    bpy = require("bpy")
+    from ffmip.blender import images, scene_footprints, scenes
+
+    bs = scenes.BUILDERS["checkerboard"](size=size, texture=texture)
+    fp = scene_footprints.footprints(bs, image="checkerboard")
+    image = bpy.data.images["checkerboard"]
+    mip = ffmip.MipMap(images.image_texels(image)[..., :3], images.image_wrap(image))
+    return Scene("checkerboard", "Checkerboard", (size, size), fp.quads[fp.mask], np.flatnonzero(fp.mask), mip,
+                 "checkerboard", dict(size=size, texture=texture), "checkerboard", bs.frame_current)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return _scene()
+
+
+@pytest.fixture(scope="module")
+def ctx(scene, tmp_path_factory):
+    modes = [ModeSpec.of("trilinear"), ModeSpec.of("ffm", M=16)]
+    return ReportContext(tmp_path_factory.mktemp("report"), quick=True, scenes=[scene], modes=modes, peers=[cycles])
+
+
+def test_quick_results_one_per_spp_and_cache(ctx, scene):
+    got = ctx.peer_results(scene)
+    caches = cycles.cache_series()
+    assert [r.spec for r in got] == [cycles.spec(s, c) for c in caches for s in cycles.QUICK_SAMPLES]
+    for r in got:
+        assert r.spec.family == cycles.FAMILY and r.spec.options is None
+        assert r.colors.shape == (scene.pixel_count, 3) and r.colors.dtype == np.float32
+        assert r.level is None and r.texels is None and r.path is None
+        assert r.seconds_per_frame > 0
+        assert r.ns_per_pixel_all == pytest.approx(r.seconds_per_frame / scene.pixel_count * 1e9)
+        assert r.ns_per_pixel_1 > 0
+        assert "whole renders" in r.notes and "Closest" in r.notes
+        assert "differed" not in r.notes  # Cycles' samples do not depend on the thread count
+    if caches == (False,):
+        assert all("no texture cache in this bpy" in r.notes for r in got)
+
+
+def test_pixels_follow_the_scene_order(ctx, scene):
+    """4 spp is near the reference in the Scene's order (row 0 at the bottom);
+    the same render with its rows flipped (the EXR's top-first order) is not."""
+    ref = ctx.reference(scene).colors
+    r = ctx.result(scene, cycles.spec(4, False))
+    flipped = ctx.image(scene, r.colors)[::-1].reshape(-1, 3)[scene.pixels]
+    assert rmse(r.colors, ref) < 0.2  # 0.140 measured
+    assert rmse(flipped, ref) > 2.5 * rmse(r.colors, ref)
+    assert rmse(r.colors, ref) < rmse(ctx.result(scene, cycles.spec(1, False)).colors, ref)
+
+
+def test_exr_rows_as_blender_reads_them(tmp_path):
+    bpy = require("bpy")
+    texels = np.random.default_rng(1).random((5, 7, 4)).astype(np.float32)
+    path = tmp_path / "t.exr"
+    cycles.write_exr(path, texels)
+    np.testing.assert_array_equal(cycles.read_exr(path), texels)
+    img = bpy.data.images.load(str(path), check_existing=False)
+    px = np.empty(5 * 7 * 4, np.float32)
+    img.pixels.foreach_get(px)  # Blender's image buffer: row 0 at the bottom
+    bpy.data.images.remove(img)
+    np.testing.assert_allclose(px.reshape(5, 7, 4), texels, atol=1e-6)
+
+
+def test_error_falls_toward_a_small_floor(scene):
+    """RMSE against the reference falls at least as fast as 1/sqrt(spp) at
+    first (Cycles' stratified samples do better), then levels off; at 256
+    spp the render is nearer the screen-space mean of the reference
+    (screen_reference) than the reference itself, and still converging to it: the floor is the
+    perspective weighting inside a pixel, and it is small."""
+    ref = ffmip.filter(scene.mip, scene.quads, "reference").colors
+    renders = cycles.render_sweep(scene, (1, 4, 16, 64, 256), caches=(False,))
+    errors = [rmse(r.colors, ref) for r in renders]
+    assert all(a / b > 1.8 for a, b in zip(errors[:3], errors[1:4])), errors  # 4x spp: 2.0, 2.6, 2.2 measured
+    screen = cycles.screen_reference(scene)
+    floor = rmse(screen, ref)
+    assert 0.005 < floor < 0.02  # 0.0125 measured
+    assert errors[-1] < 1.5 * floor  # 0.0156 at 256 spp
+    to_screen = [rmse(r.colors, screen) for r in renders]
+    assert to_screen[-1] < 0.7 * errors[-1]  # 0.0086 against 0.0156 measured
+    # from 64 to 256 spp the distance to the screen-space mean still falls (2.3x),
+    # the distance to the reference has slowed down (1.5x)
+    assert to_screen[-2] / to_screen[-1] > 1.8 > errors[-2] / errors[-1]
+
+
+def test_texture_cache_where_bpy_has_one(scene):
+    bpy = require("bpy")
+    has = "use_texture_cache" in bpy.types.RenderSettings.bl_rna.properties
+    assert cycles.has_texture_cache() == has == (bpy.app.version >= (5, 0, 0))
+    if not has:
+        with pytest.raises(ValueError, match="no texture cache"):
+            cycles.render_sweep(scene, (1,), caches=(True,))
+        return
+    before = bpy.context.preferences.filepaths.texture_cache_directory
+    on, off = cycles.render_sweep(scene, (4,), caches=(True, False))
+    assert bpy.context.preferences.filepaths.texture_cache_directory == before
+    assert (on.cache, off.cache) == (True, False)
+    ref = ffmip.filter(scene.mip, scene.quads, "reference").colors
+    assert rmse(on.colors, ref) < 0.2
+
+
+def test_section_tables(ctx, scene):
+    sec = cycles.section(ctx)
+    data = sec.data["scenes"][scene.key]
+    assert 0 < data["floor_rmse"] < 0.05
+    series = cycles.cache_series()
+    assert len(data["sweep"]) == len(series)
+    assert len(data["matches"]) == len(ctx.modes) * len(series)
+    for m in data["matches"]:
+        assert m["reached"] in ("interpolated", "at 1 spp", "not reached")
+        if m["reached"] == "interpolated":
+            assert 1 < m["samples"] < max(cycles.QUICK_SAMPLES)
+    assert "| trilinear |" in sec.markdown and "| floor |" in sec.markdown
+
+
+def test_synthetic_sets_have_nothing_to_render(tmp_path):
+    quads = synthetic.standard_sets(64, 10)["isotropic"]
+    s = Scene("synthetic:isotropic", "iso", (1, 10), quads, np.arange(10), ffmip.MipMap(synthetic.checkerboard(64, 4)),
+              None, {}, None, 1)
+    ctx = ReportContext(tmp_path, quick=True, scenes=[s], modes=[ModeSpec.of("trilinear")], peers=[cycles])
+    assert cycles.results(ctx, s) == []
+    assert "Cycles did not run" in cycles.section(ctx).markdown
+    with pytest.raises(ValueError, match="no builder"):
+        cycles.render_sweep(s)
+
+
+def test_without_bpy_the_peer_is_unavailable(ctx, scene, monkeypatch):
+    monkeypatch.setitem(sys.modules, "bpy", None)
+    with pytest.raises(PeerUnavailable, match="pip install bpy"):
+        cycles.results(ctx, scene)
+
+
+def test_spp_to_match_interpolates_log_log():
+    pts = [cycles.SweepPoint(s, 0.3 / math.sqrt(s), 0.01 * s) for s in (1, 4, 16, 64)]
+    m = cycles.spp_to_match(pts, 0.3 / math.sqrt(8))
+    assert m.reached == "interpolated"
+    assert m.samples == pytest.approx(8) and m.seconds == pytest.approx(0.08)
+    assert cycles.spp_to_match(pts[::-1], 0.3 / math.sqrt(32)).samples == pytest.approx(32)  # any order
+    assert cycles.spp_to_match(pts, 0.5) == cycles.Match(1, 0.01, "at 1 spp")
+    assert cycles.spp_to_match(pts, 0.01) == cycles.Match(None, None, "not reached")
+    # the first crossing counts when noise makes the errors rise again
+    bumpy = [cycles.SweepPoint(1, 0.4, 1.0), cycles.SweepPoint(4, 0.1, 4.0), cycles.SweepPoint(16, 0.2, 16.0)]
+    assert cycles.spp_to_match(bumpy, 0.2).samples == pytest.approx(4 ** 0.5)
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(ValueError):
+            cycles.spp_to_match(pts, bad)
+    with pytest.raises(ValueError):
+        cycles.spp_to_match([], 0.1)
