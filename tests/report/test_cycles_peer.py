@@ -18,18 +18,22 @@ from ffmip.report.peers import PeerUnavailable, cycles
 SIZE = 48
 
 
-def _scene(size=SIZE, texture=256) -> Scene:
-    """The checkerboard builder's view as the report's Scene: masked pixels
-    in row-major order, row 0 at the bottom."""
+def _scene(builder="checkerboard", frame=1, **args) -> Scene:
+    """A builder's view at ``frame`` as the report's Scene (48 x 48, texture
+    256 unless ``args`` say otherwise): masked pixels in row-major order, row
+    0 at the bottom."""
     bpy = require("bpy")
     from ffmip.blender import images, scene_footprints, scenes
 
-    bs = scenes.BUILDERS["checkerboard"](size=size, texture=texture)
-    fp = scene_footprints.footprints(bs, image="checkerboard")
-    image = bpy.data.images["checkerboard"]
+    args = dict(size=SIZE, texture=256) | args
+    bs = scenes.BUILDERS[builder](**args)
+    bs.frame_set(frame)
+    name = scenes.IMAGES[builder]
+    fp = scene_footprints.footprints(bs, image=name)
+    image = bpy.data.images[name]
     mip = ffmip.MipMap(images.image_texels(image)[..., :3], images.image_wrap(image))
-    return Scene("checkerboard", "Checkerboard", (size, size), fp.quads[fp.mask], np.flatnonzero(fp.mask), mip,
-                 "checkerboard", dict(size=size, texture=texture), "checkerboard", bs.frame_current)
+    return Scene(builder, builder, fp.shape, fp.quads[fp.mask], np.flatnonzero(fp.mask), mip, builder, args, name,
+                 frame, f"{builder}@{frame}")
 
 
 @pytest.fixture(scope="module")
@@ -105,6 +109,19 @@ def test_error_falls_toward_a_small_floor(scene):
     assert to_screen[-2] / to_screen[-1] > 1.8 > errors[-2] / errors[-1]
 
 
+def test_renders_the_scene_frame():
+    """An animated camera: the render at frame 12 matches frame 12's
+    footprints, not frame 1's."""
+    s12, s1 = _scene("camera_animation", 12, frames=12), _scene("camera_animation", 1, frames=12)
+    (r,) = cycles.render_sweep(s12, (4,), caches=(False,))
+    ref12 = ffmip.filter(s12.mip, s12.quads, "reference").colors
+    assert rmse(r.colors, ref12) < 0.2  # 0.158 measured
+    both = np.intersect1d(s12.pixels, s1.pixels)
+    ref1 = ffmip.filter(s1.mip, s1.quads[np.searchsorted(s1.pixels, both)], "reference").colors
+    at12 = r.colors[np.searchsorted(s12.pixels, both)]
+    assert rmse(at12, ref1) > 2 * rmse(at12, ref12[np.searchsorted(s12.pixels, both)])  # 0.586 measured
+
+
 def test_texture_cache_where_bpy_has_one(scene):
     bpy = require("bpy")
     has = "use_texture_cache" in bpy.types.RenderSettings.bl_rna.properties
@@ -117,6 +134,7 @@ def test_texture_cache_where_bpy_has_one(scene):
     on, off = cycles.render_sweep(scene, (4,), caches=(True, False))
     assert bpy.context.preferences.filepaths.texture_cache_directory == before
     assert (on.cache, off.cache) == (True, False)
+    assert on.tx_files == 1 and off.tx_files == 0  # the cache made its .tx of the texture in the temporary folder
     ref = ffmip.filter(scene.mip, scene.quads, "reference").colors
     assert rmse(on.colors, ref) < 0.2
 
@@ -132,6 +150,7 @@ def test_section_tables(ctx, scene):
         assert m["reached"] in ("interpolated", "at 1 spp", "not reached")
         if m["reached"] == "interpolated":
             assert 1 < m["samples"] < max(cycles.QUICK_SAMPLES)
+    assert data["supersample"] == cycles.supersample(scene) == 4
     assert "| trilinear |" in sec.markdown and "| floor |" in sec.markdown
 
 

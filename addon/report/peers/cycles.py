@@ -47,7 +47,11 @@ that is removed afterwards.
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import math
+import os
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -70,8 +74,11 @@ QUICK_SAMPLES = (1, 4)
 #: The Image Texture node's interpolation in every render (see the module text).
 INTERPOLATION = "Closest"
 
-#: Sub-pixels per side of :func:`screen_reference` in the section.
+#: Sub-pixels per side of :func:`screen_reference` in the section: at most
+#: SUPERSAMPLE, fewer where the sub-pixel image would pass SUPERSAMPLE_SIDE
+#: pixels a side (its footprints take 64 bytes a sub-pixel), at least 2.
 SUPERSAMPLE = 4
+SUPERSAMPLE_SIDE = 1200
 
 
 # ---- The modes --------------------------------------------------------------------------
@@ -108,6 +115,8 @@ class Render:
         one thread.
     identical: whether the one-thread render gave the same pixels (Cycles'
         samples do not depend on the thread count).
+    tx_files: .tx files in the series' texture cache folder after the render
+        (0 with the cache off; the cache is really on only where one was made).
     """
 
     samples: int
@@ -116,21 +125,17 @@ class Render:
     seconds_all: float
     seconds_1: float
     identical: bool
+    tx_files: int
 
 
-def _imports():
-    """bpy, OpenImageIO and the Blender layer, or PeerUnavailable saying what to install."""
-    try:
-        import bpy
-    except ImportError as e:
-        raise PeerUnavailable(f"Cycles needs the bpy module: pip install bpy ({e})") from e
-    try:
-        import OpenImageIO
-    except ImportError as e:
-        raise PeerUnavailable(f"reading Cycles' EXR needs OpenImageIO: pip install openimageio ({e})") from e
-    from ...blender import images, scene_footprints, scenes
-
-    return bpy, OpenImageIO, scenes, images, scene_footprints
+def _require() -> None:
+    """PeerUnavailable, saying what to install, unless bpy and OpenImageIO import."""
+    for module, why in (("bpy", "Cycles needs the bpy module: pip install bpy"),
+                        ("OpenImageIO", "reading Cycles' EXR needs OpenImageIO: pip install openimageio")):
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            raise PeerUnavailable(f"{why} ({e})") from e
 
 
 def read_exr(path: str | Path) -> np.ndarray:
@@ -168,7 +173,9 @@ def build(scene: Scene):
         PeerUnavailable: bpy or OpenImageIO missing.
         ValueError: the rebuilt view's render size is not ``scene.size``.
     """
-    bpy, _, scenes, _, scene_footprints = _imports()
+    _require()
+    from ...blender import scene_footprints, scenes
+
     bs = scenes.BUILDERS[scene.builder](**scene.builder_args)
     bs.frame_set(scene.frame)
     w, h = scene_footprints.render_size(bs)
@@ -184,7 +191,8 @@ def _settings(bs, folder: Path, image) -> None:
     tile it) with Closest interpolation."""
     import bpy
 
-    _, _, _, images, _ = _imports()
+    from ...blender import images
+
     path = folder / "texture.exr"
     write_exr(path, images.image_texels(image))
     copy = bpy.data.images.load(str(path), check_existing=False)
@@ -218,7 +226,7 @@ def _set_cache(bs, cache: bool, folder: Path) -> None:
     bs.render.use_auto_generate_texture_cache = cache
     # A preference, not a scene setting: the builders' read_factory_settings
     # resets it, and render_sweep puts the old value back when it is done.
-    bpy.context.preferences.filepaths.texture_cache_directory = str(folder / "tx")
+    bpy.context.preferences.filepaths.texture_cache_directory = str(folder)
 
 
 def _render(bs, path: Path, *, threads: int) -> tuple[np.ndarray, float]:
@@ -232,10 +240,28 @@ def _render(bs, path: Path, *, threads: int) -> tuple[np.ndarray, float]:
     if threads:
         r.threads = threads
     r.filepath = str(path)
-    start = time.perf_counter()
-    bpy.ops.render.render(write_still=True, scene=bs.name)
-    seconds = time.perf_counter() - start
+    with _stdout_silenced():
+        start = time.perf_counter()
+        bpy.ops.render.render(write_still=True, scene=bs.name)
+        seconds = time.perf_counter() - start
     return read_exr(path), seconds
+
+
+@contextlib.contextmanager
+def _stdout_silenced():
+    """File descriptor 1 goes to the null device: Blender prints each render's
+    progress there from C (some forty lines a render on 4.5), which would bury
+    the report's own progress lines (on stderr, left alone). Errors still
+    reach Python: a failed render raises from ``bpy.ops``."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def render_sweep(scene: Scene, samples: Sequence[int] = SAMPLES, caches: Sequence[bool] | None = None) -> list[Render]:
@@ -251,7 +277,9 @@ def render_sweep(scene: Scene, samples: Sequence[int] = SAMPLES, caches: Sequenc
     """
     if scene.builder is None:
         raise ValueError(f"scene {scene.key!r} has no builder: Cycles renders scenes, not footprint sets")
-    bpy, _, _, _, _ = _imports()
+    _require()
+    import bpy
+
     caches = cache_series() if caches is None else tuple(caches)
     prefs = bpy.context.preferences.filepaths
     old_cache_folder = getattr(prefs, "texture_cache_directory", None)
@@ -263,7 +291,8 @@ def render_sweep(scene: Scene, samples: Sequence[int] = SAMPLES, caches: Sequenc
             _settings(bs, folder, bpy.data.images[scene.image_name])
             c = scene.mip.channels
             for cache in caches:
-                _set_cache(bs, cache, folder)
+                tx_folder = folder / f"tx-{'on' if cache else 'off'}"  # each series its own
+                _set_cache(bs, cache, tx_folder)
                 bs.cycles.samples = 1
                 _render(bs, folder / "warm-up.exr", threads=0)
                 for spp in samples:
@@ -271,7 +300,8 @@ def render_sweep(scene: Scene, samples: Sequence[int] = SAMPLES, caches: Sequenc
                     img, seconds_all = _render(bs, folder / "all.exr", threads=0)
                     img_1, seconds_1 = _render(bs, folder / "one.exr", threads=1)
                     colors = img.reshape(-1, img.shape[2])[scene.pixels, :c]
-                    out.append(Render(spp, cache, colors, seconds_all, seconds_1, bool(np.array_equal(img, img_1))))
+                    tx = len(list(tx_folder.glob("**/*.tx")))
+                    out.append(Render(spp, cache, colors, seconds_all, seconds_1, bool(np.array_equal(img, img_1)), tx))
     finally:
         if old_cache_folder is not None:
             prefs.texture_cache_directory = old_cache_folder
@@ -289,13 +319,15 @@ def results(ctx: ReportContext, scene: Scene) -> list[ModeResult]:
     """
     if scene.builder is None:
         return []
-    bpy, _, _, _, _ = _imports()
+    _require()
+    import bpy
+
     samples = QUICK_SAMPLES if ctx.quick else SAMPLES
     ctx.progress(f"cycles: rendering {scene.key} at {', '.join(map(str, samples))} spp")
     n = scene.pixel_count
     found = []
     for r in render_sweep(scene, samples):
-        cache = ("texture cache on (.tx tiles generated in the warm-up)" if r.cache else
+        cache = (f"texture cache on ({r.tx_files} .tx file made by the warm-up render)" if r.cache else
                  "texture cache off" if has_texture_cache() else "no texture cache in this bpy")
         notes = (f"Cycles {bpy.app.version_string} CPU, {r.samples} spp, Image Texture {INTERPOLATION}, 1 px box "
                  f"filter, no denoising or adaptive sampling, {cache}; times are whole renders (sync, BVH, image "
@@ -367,6 +399,11 @@ def spp_to_match(points: Sequence[SweepPoint], target_rmse: float) -> Match:
 # ---- The floor --------------------------------------------------------------------------
 
 
+def supersample(scene: Scene) -> int:
+    """The sub-pixels per side the section's floor uses on ``scene``."""
+    return max(2, min(SUPERSAMPLE, SUPERSAMPLE_SIDE // max(scene.size)))
+
+
 def screen_reference(scene: Scene, k: int = SUPERSAMPLE) -> np.ndarray:
     """What Cycles converges to, from ffmip: the mean over each pixel's k x k
     sub-pixels of ffmip's reference on the sub-pixels' footprints (the same
@@ -378,7 +415,8 @@ def screen_reference(scene: Scene, k: int = SUPERSAMPLE) -> np.ndarray:
     Raises:
         PeerUnavailable, ValueError: as :func:`build`.
     """
-    _, _, _, _, scene_footprints = _imports()
+    from ...blender import scene_footprints
+
     bs = build(scene)
     bs.render.resolution_x *= k
     bs.render.resolution_y *= k
@@ -409,8 +447,47 @@ def sweep(ctx: ReportContext, scene: Scene, cache: bool) -> list[SweepPoint]:
     return out
 
 
-def _fmt(x: float | None, digits: int = 3) -> str:
-    return "—" if x is None else f"{x:.{digits}g}"
+def _fmt(x: float | None) -> str:
+    return "—" if x is None else f"{x:.3g}"
+
+
+_SERIES = {False: "cache off", True: "cache on"}
+
+
+def _sweep_table(series: dict[bool, list[SweepPoint]], floor: float) -> str:
+    """Markdown: one row per samples count, RMSE and seconds per series; the floor last."""
+    head = "| spp | " + " | ".join(f"RMSE {_SERIES[c]} | s/frame {_SERIES[c]}" for c in series) + " |"
+    rows = [head, "|---:|" + "---:|---:|" * len(series)]
+    by_spp = {c: {p.samples: p for p in pts} for c, pts in series.items()}
+    for spp in sorted({p.samples for pts in series.values() for p in pts}):
+        cells = []
+        for c in series:
+            p = by_spp[c].get(spp)
+            cells += [_fmt(p.rmse), _fmt(p.seconds)] if p else ["—", "—"]
+        rows.append(f"| {spp} | " + " | ".join(cells) + " |")
+    rows.append(f"| floor | {floor:.3g} |" + " |" * (2 * len(series) - 1))
+    return "\n".join(rows)
+
+
+def _match_table(ctx: ReportContext, scene: Scene, series: dict[bool, list[SweepPoint]]) -> tuple[str, list[dict]]:
+    """Markdown: one row per ffmip mode, its RMSE and the spp and seconds each
+    series needs to match it; and the same as JSON-able rows."""
+    ref = ctx.reference(scene).colors
+    head = "| mode | RMSE | " + " | ".join(f"spp {_SERIES[c]} | s {_SERIES[c]}" for c in series) + " |"
+    rows, data = [head, "|---|---:|" + "---:|---:|" * len(series)], []
+    for mode in ctx.modes:
+        e = rmse(ctx.result(scene, mode).colors, ref)
+        cells = []
+        for c, pts in series.items():
+            m = spp_to_match(pts, e)
+            if m.samples is None:
+                cells += [f"> {pts[-1].samples}", "—"]
+            else:
+                cells += [("≤ " if m.reached != "interpolated" else "") + _fmt(m.samples), _fmt(m.seconds)]
+            data.append({"mode": mode.label, "rmse": e, "texture_cache": c, "samples": m.samples,
+                         "seconds": m.seconds, "reached": m.reached})
+        rows.append(f"| {mode.label} | {e:.3g} | " + " | ".join(cells) + " |")
+    return "\n".join(rows), data
 
 
 def section(ctx: ReportContext) -> Section:
@@ -419,52 +496,30 @@ def section(ctx: ReportContext) -> Section:
     mean of :func:`screen_reference` against the reference), and for each of
     ffmip's modes its RMSE and the samples and seconds Cycles needs to match it
     (:func:`spp_to_match`)."""
-    intro = (f"Cycles renders each scene with an emission shader (Image Texture **{INTERPOLATION}**, 1 px box pixel "
-             "filter, no denoising or adaptive sampling, CPU); its error is measured against the same reference as "
-             "ffmip's modes. Closest makes the samples' mean converge to the box integral of the texture over the "
-             "pixel, as the reference; what remains at many samples (the floor) is the pixel weighed uniformly on "
-             "the screen rather than in UV (perspective within a pixel) and partly covered pixels on silhouettes. "
-             f"*Floor* is ffmip's reference on {SUPERSAMPLE}×{SUPERSAMPLE} sub-pixels, averaged, against the "
-             "reference: the error Cycles converges to. Seconds are whole renders of the frame (sync, BVH, image "
-             "load, every pixel, EXR write) on all cores; matches are interpolated log–log between the two renders "
-             "around the mode's RMSE.")
-    blocks, data = [intro], {"interpolation": INTERPOLATION, "supersample": SUPERSAMPLE, "scenes": {}}
+    blocks = [
+        f"Cycles renders each scene with an emission shader (Image Texture **{INTERPOLATION}**, 1 px box pixel "
+        "filter, no denoising or adaptive sampling, CPU); its error is measured against the same reference as "
+        "ffmip's modes. Closest makes the samples' mean converge to the box integral of the texture over the "
+        "pixel, as the reference does; what remains at many samples is the pixel weighed uniformly on the screen "
+        "rather than in UV (perspective within a pixel) and partly covered pixels on silhouettes. *Floor* is that "
+        "limit measured: ffmip's reference on k×k sub-pixels, averaged, against the reference (k per scene below). "
+        "Seconds are whole renders of the frame (sync, BVH, image load, every pixel, EXR write) on all cores; the "
+        "samples and seconds to match a mode are interpolated log–log between the two renders around its RMSE "
+        "(≤: one sample already does; >: not reached by the most samples)."]
+    data = {"interpolation": INTERPOLATION, "scenes": {}}
     for scene in ctx.scenes:
-        if scene.builder is None:
-            continue
-        series = {c: s for c in (False, True) if (s := sweep(ctx, scene, c))}
+        series = {c: pts for c in (False, True) if scene.builder is not None and (pts := sweep(ctx, scene, c))}
         if not series:
             continue
-        ref = ctx.reference(scene).colors
-        ctx.progress(f"cycles: floor of {scene.key} ({SUPERSAMPLE}x{SUPERSAMPLE} sub-pixels)")
-        floor = rmse(screen_reference(scene), ref)
-        names = {False: "cache off", True: "cache on"}
-        rows = ["| spp | " + " | ".join(f"RMSE {names[c]} | s/frame {names[c]}" for c in series) + " |",
-                "|---:|" + "---:|---:|" * len(series)]
-        for i, p in enumerate(series[False]):
-            cells = []
-            for c in series:
-                q = series[c][i] if i < len(series[c]) else None
-                cells += [_fmt(q and q.rmse), _fmt(q and q.seconds)]
-            rows.append(f"| {p.samples} | " + " | ".join(cells) + " |")
-        rows.append(f"| floor | {floor:.3g} |" + " |" * (2 * len(series) - 1))
-        matches = []
-        mrows = ["| mode | RMSE | " + " | ".join(f"spp {names[c]} | s {names[c]}" for c in series) + " |",
-                 "|---|---:|" + "---:|---:|" * len(series)]
-        for mode in ctx.modes:
-            e = rmse(ctx.result(scene, mode).colors, ref)
-            cells = []
-            for c, pts in series.items():
-                m = spp_to_match(pts, e)
-                mark = "≤ " if m.reached.startswith("at") else ""
-                cells += [f"{mark}{_fmt(m.samples)}" if m.samples else f"> {pts[-1].samples}", _fmt(m.seconds)]
-                matches.append({"mode": mode.label, "rmse": e, "texture_cache": c, "samples": m.samples,
-                                "seconds": m.seconds, "reached": m.reached})
-            mrows.append(f"| {mode.label} | {e:.3g} | " + " | ".join(cells) + " |")
-        blocks.append(f"### {scene.title}\n\n" + "\n".join(rows) + "\n\n" + "\n".join(mrows))
+        k = supersample(scene)
+        ctx.progress(f"cycles: floor of {scene.key} ({k}x{k} sub-pixels)")
+        floor = rmse(screen_reference(scene, k), ctx.reference(scene).colors)
+        table, matches = _match_table(ctx, scene, series)
+        blocks.append(f"### {scene.title}\n\nFloor from {k}×{k} sub-pixels.\n\n"
+                      f"{_sweep_table(series, floor)}\n\n{table}")
         data["scenes"][scene.key] = {
-            "floor_rmse": floor,
-            "sweep": {names[c]: [dict(samples=p.samples, rmse=p.rmse, seconds=p.seconds) for p in pts]
+            "floor_rmse": floor, "supersample": k,
+            "sweep": {_SERIES[c]: [dict(samples=p.samples, rmse=p.rmse, seconds=p.seconds) for p in pts]
                       for c, pts in series.items()},
             "matches": matches,
         }
