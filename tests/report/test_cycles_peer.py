@@ -12,7 +12,7 @@ import ffmip
 from conftest import require
 from ffmip import synthetic
 from ffmip.metrics import rmse
-from ffmip.report.context import ModeSpec, ReportContext, Scene
+from ffmip.report.context import REFERENCE, ModeSpec, ReportContext, Scene
 from ffmip.report.peers import PeerUnavailable, cycles
 
 SIZE = 48
@@ -43,7 +43,8 @@ def scene():
 
 @pytest.fixture(scope="module")
 def ctx(scene, tmp_path_factory):
-    modes = [ModeSpec.of("trilinear"), ModeSpec.of("ffm", M=16)]
+    # the reference among the modes: an RMSE of 0, below any floor
+    modes = [ModeSpec.of("trilinear"), ModeSpec.of("ffm", M=16), REFERENCE]
     return ReportContext(tmp_path_factory.mktemp("report"), quick=True, scenes=[scene], modes=modes, peers=[cycles])
 
 
@@ -147,11 +148,14 @@ def test_section_tables(ctx, scene):
     assert len(data["sweep"]) == len(series)
     assert len(data["matches"]) == len(ctx.modes) * len(series)
     for m in data["matches"]:
+        if m["mode"] == REFERENCE.label:
+            assert m["reached"] == "below the floor" and m["samples"] is None
+            continue
         assert m["reached"] in ("interpolated", "at 1 spp", "not reached")
         if m["reached"] == "interpolated":
             assert 1 < m["samples"] < max(cycles.QUICK_SAMPLES)
     assert data["supersample"] == cycles.supersample(scene) == 4
-    assert "| trilinear |" in sec.markdown and "| floor |" in sec.markdown
+    assert "| trilinear |" in sec.markdown and "| floor |" in sec.markdown and "never (floor)" in sec.markdown
 
 
 def test_synthetic_sets_have_nothing_to_render(tmp_path):

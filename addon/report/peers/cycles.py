@@ -362,7 +362,8 @@ class Match:
     reached: "interpolated"; "at 1 spp" (1 sample is already at or below the
         target, so samples is 1: Cycles cannot take fewer; "at fewest spp"
         for a sweep that starts above 1); or "not reached" (even the most
-        samples stayed above it).
+        samples stayed above it). The section turns "not reached" into
+        "below the floor" where the target is under the sweep's floor.
     """
 
     samples: float | None
@@ -469,9 +470,12 @@ def _sweep_table(series: dict[bool, list[SweepPoint]], floor: float) -> str:
     return "\n".join(rows)
 
 
-def _match_table(ctx: ReportContext, scene: Scene, series: dict[bool, list[SweepPoint]]) -> tuple[str, list[dict]]:
+def _match_table(ctx: ReportContext, scene: Scene, series: dict[bool, list[SweepPoint]],
+                 floor: float) -> tuple[str, list[dict]]:
     """Markdown: one row per ffmip mode, its RMSE and the spp and seconds each
-    series needs to match it; and the same as JSON-able rows."""
+    series needs to match it; and the same as JSON-able rows. A mode the
+    sweep did not reach whose RMSE is at or below the floor is marked "below
+    the floor": more samples would not reach it either."""
     ref = ctx.reference(scene).colors
     head = "| mode | RMSE | " + " | ".join(f"spp {_SERIES[c]} | s {_SERIES[c]}" for c in series) + " |"
     rows, data = [head, "|---|---:|" + "---:|---:|" * len(series)], []
@@ -479,8 +483,11 @@ def _match_table(ctx: ReportContext, scene: Scene, series: dict[bool, list[Sweep
         e = rmse(ctx.result(scene, mode).colors, ref)
         cells = []
         for c, pts in series.items():
-            m = spp_to_match(pts, e)
-            if m.samples is None:
+            m = spp_to_match(pts, e) if e > 0 else Match(None, None, "not reached")
+            if m.samples is None and e <= floor:
+                m = Match(None, None, "below the floor")
+                cells += ["never (floor)", "—"]
+            elif m.samples is None:
                 cells += [f"> {pts[-1].samples}", "—"]
             else:
                 cells += [("≤ " if m.reached != "interpolated" else "") + _fmt(m.samples), _fmt(m.seconds)]
@@ -505,7 +512,8 @@ def section(ctx: ReportContext) -> Section:
         "limit measured: ffmip's reference on k×k sub-pixels, averaged, against the reference (k per scene below). "
         "Seconds are whole renders of the frame (sync, BVH, image load, every pixel, EXR write) on all cores; the "
         "samples and seconds to match a mode are interpolated log–log between the two renders around its RMSE "
-        "(≤: one sample already does; >: not reached by the most samples)."]
+        "(≤: one sample already does; >: not reached by the most samples; never: the mode's RMSE is below the "
+        "floor)."]
     data = {"interpolation": INTERPOLATION, "scenes": {}}
     for scene in ctx.scenes:
         series = {c: pts for c in (False, True) if scene.builder is not None and (pts := sweep(ctx, scene, c))}
@@ -514,8 +522,8 @@ def section(ctx: ReportContext) -> Section:
         k = supersample(scene)
         ctx.progress(f"cycles: floor of {scene.key} ({k}x{k} sub-pixels)")
         floor = rmse(screen_reference(scene, k), ctx.reference(scene).colors)
-        table, matches = _match_table(ctx, scene, series)
-        blocks.append(f"### {scene.title}\n\nFloor from {k}×{k} sub-pixels.\n\n"
+        table, matches = _match_table(ctx, scene, series, floor)
+        blocks.append(f"### {scene.key}: {scene.title}\n\nFloor from {k}×{k} sub-pixels.\n\n"
                       f"{_sweep_table(series, floor)}\n\n{table}")
         data["scenes"][scene.key] = {
             "floor_rmse": floor, "supersample": k,
