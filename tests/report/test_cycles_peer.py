@@ -123,6 +123,14 @@ def test_renders_the_scene_frame():
     assert rmse(at12, ref1) > 2 * rmse(at12, ref12[np.searchsorted(s12.pixels, both)])  # 0.586 measured
 
 
+def test_renders_print_nothing(scene, capfd):
+    """Blender's per-render progress (stdout, from C) stays out of the
+    report's output."""
+    capfd.readouterr()
+    cycles.render_sweep(scene, (1,), caches=(False,))
+    assert capfd.readouterr().out == ""
+
+
 def test_texture_cache_where_bpy_has_one(scene):
     bpy = require("bpy")
     has = "use_texture_cache" in bpy.types.RenderSettings.bl_rna.properties
