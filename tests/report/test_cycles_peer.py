@@ -163,6 +163,7 @@ def test_section_tables(ctx, scene):
         if m["reached"] == "interpolated":
             assert 1 < m["samples"] < max(cycles.QUICK_SAMPLES)
     assert data["supersample"] == cycles.supersample(scene) == 4
+    assert data["slope"]["cache off"] < -0.4  # 1 to 4 spp: -0.51 measured
     assert "| trilinear |" in sec.markdown and "| floor |" in sec.markdown and "never (floor)" in sec.markdown
 
 
@@ -181,6 +182,17 @@ def test_without_bpy_the_peer_is_unavailable(ctx, scene, monkeypatch):
     monkeypatch.setitem(sys.modules, "bpy", None)
     with pytest.raises(PeerUnavailable, match="pip install bpy"):
         cycles.results(ctx, scene)
+
+
+def test_convergence_slope_over_the_noisy_renders():
+    pts = [cycles.SweepPoint(s, 0.3 / math.sqrt(s) + 0.01, 0.01 * s) for s in (1, 4, 16, 64, 256)]
+    # above twice a floor of 0.015: 1..64 spp (RMSE 0.31 .. 0.0475), not 256 (0.0288)
+    slope = cycles.convergence_slope(pts, 0.015)
+    exact = cycles.convergence_slope(pts[:4], 0.0)
+    assert slope == pytest.approx(exact) and -0.5 < slope < -0.4
+    assert cycles.convergence_slope([cycles.SweepPoint(s, 0.3 / math.sqrt(s), 1.0) for s in (1, 4)], 0.0) == \
+        pytest.approx(-0.5)
+    assert cycles.convergence_slope(pts, 0.2) is None  # one render above 0.4
 
 
 def test_spp_to_match_interpolates_log_log():

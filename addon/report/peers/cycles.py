@@ -470,6 +470,19 @@ def _sweep_table(series: dict[bool, list[SweepPoint]], floor: float) -> str:
     return "\n".join(rows)
 
 
+def convergence_slope(points: Sequence[SweepPoint], floor: float) -> float | None:
+    """The least-squares slope of log RMSE against log samples over the
+    points whose RMSE is above twice ``floor`` (where noise, not the floor,
+    makes the error): -0.5 for plain Monte Carlo, steeper for stratified
+    samples. None with fewer than two such points."""
+    pts = [p for p in points if p.rmse > 2 * floor]
+    if len({p.samples for p in pts}) < 2:
+        return None
+    x = np.log([p.samples for p in pts])
+    y = np.log([p.rmse for p in pts])
+    return float(np.polyfit(x, y, 1)[0])
+
+
 def _match_table(ctx: ReportContext, scene: Scene, series: dict[bool, list[SweepPoint]],
                  floor: float) -> tuple[str, list[dict]]:
     """Markdown: one row per ffmip mode, its RMSE and the spp and seconds each
@@ -477,11 +490,14 @@ def _match_table(ctx: ReportContext, scene: Scene, series: dict[bool, list[Sweep
     sweep did not reach whose RMSE is at or below the floor is marked "below
     the floor": more samples would not reach it either."""
     ref = ctx.reference(scene).colors
-    head = "| mode | RMSE | " + " | ".join(f"spp {_SERIES[c]} | s {_SERIES[c]}" for c in series) + " |"
-    rows, data = [head, "|---|---:|" + "---:|---:|" * len(series)], []
+    head = ("| mode | RMSE | ffmip s/frame | " + " | ".join(f"spp {_SERIES[c]} | s {_SERIES[c]}" for c in series)
+            + " |")
+    rows, data = [head, "|---|---:|---:|" + "---:|---:|" * len(series)], []
     for mode in ctx.modes:
-        e = rmse(ctx.result(scene, mode).colors, ref)
-        cells = []
+        r = ctx.result(scene, mode)
+        e = rmse(r.colors, ref)
+        own = None if r.ns_per_pixel_all is None else r.ns_per_pixel_all * scene.pixel_count * 1e-9
+        cells = [_fmt(own)]
         for c, pts in series.items():
             m = spp_to_match(pts, e) if e > 0 else Match(None, None, "not reached")
             if m.samples is None and e <= floor:
@@ -491,8 +507,8 @@ def _match_table(ctx: ReportContext, scene: Scene, series: dict[bool, list[Sweep
                 cells += [f"> {pts[-1].samples}", "—"]
             else:
                 cells += [("≤ " if m.reached != "interpolated" else "") + _fmt(m.samples), _fmt(m.seconds)]
-            data.append({"mode": mode.label, "rmse": e, "texture_cache": c, "samples": m.samples,
-                         "seconds": m.seconds, "reached": m.reached})
+            data.append({"mode": mode.label, "rmse": e, "ffmip_seconds": own, "texture_cache": c,
+                         "samples": m.samples, "seconds": m.seconds, "reached": m.reached})
         rows.append(f"| {mode.label} | {e:.3g} | " + " | ".join(cells) + " |")
     return "\n".join(rows), data
 
@@ -523,10 +539,14 @@ def section(ctx: ReportContext) -> Section:
         ctx.progress(f"cycles: floor of {scene.key} ({k}x{k} sub-pixels)")
         floor = rmse(screen_reference(scene, k), ctx.reference(scene).colors)
         table, matches = _match_table(ctx, scene, series, floor)
-        blocks.append(f"### {scene.key}: {scene.title}\n\nFloor from {k}×{k} sub-pixels.\n\n"
+        slopes = {c: convergence_slope(pts, floor) for c, pts in series.items()}
+        rate = "; ".join(f"{_SERIES[c]} RMSE ∝ spp^{v:.2f}" for c, v in slopes.items() if v is not None)
+        blocks.append(f"### {scene.key}: {scene.title}\n\nFloor from {k}×{k} sub-pixels. "
+                      + (f"Where the RMSE is above twice the floor, {rate}. " if rate else "")
+                      + f"ffmip s/frame: the mode's filtering alone, all threads.\n\n"
                       f"{_sweep_table(series, floor)}\n\n{table}")
         data["scenes"][scene.key] = {
-            "floor_rmse": floor, "supersample": k,
+            "floor_rmse": floor, "supersample": k, "slope": {_SERIES[c]: v for c, v in slopes.items()},
             "sweep": {_SERIES[c]: [dict(samples=p.samples, rmse=p.rmse, seconds=p.seconds) for p in pts]
                       for c, pts in series.items()},
             "matches": matches,
