@@ -173,9 +173,15 @@ def test_synthetic_sets_have_nothing_to_render(tmp_path):
               None, {}, None, 1)
     ctx = ReportContext(tmp_path, quick=True, scenes=[s], modes=[ModeSpec.of("trilinear")], peers=[cycles])
     assert cycles.results(ctx, s) == []
-    assert "Cycles did not run" in cycles.section(ctx).markdown
+    assert "Cycles did not run: no scene has a builder" in cycles.section(ctx).markdown
     with pytest.raises(ValueError, match="no builder"):
         cycles.render_sweep(s)
+
+
+def test_section_without_peers_says_so(scene, tmp_path):
+    ctx = ReportContext(tmp_path, quick=True, scenes=[scene], modes=[ModeSpec.of("trilinear")], peers=[])
+    sec = cycles.section(ctx)
+    assert "Cycles did not run: this run was asked for no peers" in sec.markdown and sec.data["scenes"] == {}
 
 
 def test_without_bpy_the_peer_is_unavailable(ctx, scene, monkeypatch):

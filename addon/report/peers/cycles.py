@@ -63,7 +63,7 @@ import numpy as np
 from ... import api
 from ...metrics import rmse
 from ..context import ModeResult, ModeSpec, ReportContext, Scene, Section
-from . import PeerUnavailable
+from . import PeerUnavailable, peer_name
 
 FAMILY = "cycles"
 
@@ -552,6 +552,11 @@ def section(ctx: ReportContext) -> Section:
             "matches": matches,
         }
     if not data["scenes"]:
-        why = ctx.peer_unavailable.get(FAMILY, "no scene with a builder (synthetic footprint sets only)")
+        if FAMILY in ctx.peer_unavailable:
+            why = ctx.peer_unavailable[FAMILY]
+        elif FAMILY not in {peer_name(p) for p in ctx.peers}:
+            why = "this run was asked for no peers (--no-peers)"
+        else:
+            why = "no scene has a builder (synthetic footprint sets only)"
         blocks.append(f"Cycles did not run: {why}.")
     return Section("Cycles: samples to match each mode", "\n\n".join(blocks), data)
