@@ -28,10 +28,11 @@ material, and rendered on the CPU at 1, 4, 16, 64 and 256 samples per pixel
 What remains between the converged render and the reference (the floor the
 report measures, see :func:`screen_reference`): Cycles weighs the pixel's
 square uniformly on the *screen*, the reference weighs its footprint
-uniformly in *UV*; under perspective the texels at the pixel's far side are
-denser on screen, so the two means differ wherever the texture varies inside
-a pixel. Pixels on a silhouette or at the far clip are partly background in
-Cycles and wholly the surface in the footprints.
+uniformly in *UV*; under perspective the pixel's far side covers more of the
+texture than its near side, so on the screen each far texel weighs less than
+each near one, and the two means differ wherever the texture varies inside a
+pixel. Pixels on a silhouette or at the far clip are partly background in
+Cycles; their footprints hold the surface alone.
 
 Timings are whole renders (scene sync, BVH, image load, every pixel of the
 frame, EXR write) after one untimed 1-sample warm-up render per series, which
