@@ -20,7 +20,8 @@ from pathlib import Path
 
 from .._version import __version__
 from ..errors import BakeError, run_command
-from . import measure, page, speed_error, targets
+from . import distribution, levels, measure, page, panels, speed_error, targets, temporal
+from .peers import cycles
 from . import scenes as scenes_module
 from .context import ReportContext, Section, progress_line
 from .peers import PEERS, peer_name
@@ -29,8 +30,10 @@ DEFAULT_OUT = "ffmip-report"
 TITLE = "ffmip report: speed against error"
 
 #: The page's sections after the summary and the targets, in page order; each
-#: is ``section(ctx) -> Section``. The figure modules' sections follow these.
-SECTIONS = [speed_error.section, measure.section]
+#: is ``section(ctx) -> Section``: the measures, the paper's figures, then
+#: how many samples Cycles needs to match each mode.
+SECTIONS = [speed_error.section, measure.section, levels.section, panels.section, temporal.section,
+            distribution.section, cycles.section]
 
 
 def _require(module: str, hint: str):

@@ -44,6 +44,8 @@ def peer_name(peer) -> str:
     return peer.FAMILY
 
 
-#: The peer modules the report runs, in page order. The peer modules live on
-#: their own branches; each is added here when it is merged.
-PEERS: list = []
+# Last: the peer modules import PeerUnavailable and peer_name from here.
+from . import cycles, oiio  # noqa: E402
+
+#: The peer modules the report runs, in page order.
+PEERS: list = [oiio, cycles]
