@@ -72,7 +72,11 @@ def test_reference_error_is_zero_and_errors_agree(out):
             e = m["all"]
             assert e["rmse"] > 0 and e["psnr"] == pytest.approx(-20 * math.log10(e["rmse"]))
             assert e["max_error"] >= e["rmse"]
-            assert m["ns_1"] > 0 and m["ns_all"] > 0 and m["texels_per_pixel"] >= 1
+            assert m["ns_1"] > 0
+            if m["family"] == "ffmip":  # peers time one thread only, or whole renders, and count no texels
+                assert m["ns_all"] > 0 and m["texels_per_pixel"] >= 1
+            else:
+                assert m["texels_per_pixel"] is None and m["notes"]
         image = not key.startswith("synthetic:")
         assert (ref["flip"] == 0 and ref["sharpness"] == 1) if image else ref["flip"] is None
     bake = _data(out, "measurements")["bake_seconds"]
@@ -110,8 +114,10 @@ def test_every_target_has_a_status(out):
             assert r["by_how_much"] and r["value"] is not None, r
         if r["status"] == targets.UNMEASURED:
             assert r["why"], r
-    # no peer on this branch's run: the peer targets say so instead of passing
-    assert by_id["issue_pareto_ffmip"]["status"] == targets.UNMEASURED
+    # both peers ran (./run test installs OpenImageIO's library), so the Pareto target is measured
+    families = {m["family"] for modes in _data(out, "measurements")["measurements"].values() for m in modes.values()}
+    assert families == {"ffmip", "oiio", "cycles"}
+    assert by_id["issue_pareto_ffmip"]["status"] in (targets.MET, targets.MISSED)
     assert sum(data["counts"].values()) == len(rows) == sum(_data(out, "summary")["targets"].values())
 
 
