@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <type_traits>
@@ -21,6 +22,30 @@ namespace py = pybind11;
 using namespace ffmip;
 void register_raster(py::module_& m);  // raster_bindings.cpp
 
+// Runs work() with the GIL released, stoppable by a signal (Ctrl-C). Every
+// InterruptScope::kInterruptPoll the calling thread takes the GIL and runs the
+// pending signals' Python handlers (PyErr_CheckSignals; it does nothing off
+// the main thread, where Python delivers no signal). A handler that raises,
+// as SIGINT's default does with KeyboardInterrupt, stops the work (parallel.h)
+// and its exception is raised here: the caller drops what work() wrote, and
+// the worker pool is ready for the next call. Declared again in raster_bindings.cpp.
+void run_without_gil(const std::function<void()>& work) {
+    InterruptScope scope([] {
+        py::gil_scoped_acquire gil;
+        return PyErr_CheckSignals() != 0;
+    });
+    {
+        py::gil_scoped_release release;
+        try {
+            work();
+        } catch (const Interrupted&) {
+            // scope.stopped(): handled below, with the GIL.
+        }
+    }
+    // Stopped, thrown or not: the handler's exception is pending.
+    if (scope.stopped()) throw py::error_already_set();
+}
+
 namespace {
 
 using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
@@ -30,16 +55,16 @@ std::shared_ptr<MipMap> make_mipmap(const F32& texels, Wrap wrap_u, Wrap wrap_v)
     if (texels.ndim() != 3) throw std::invalid_argument("texels must have shape (H, W, C)");
     const auto H = texels.shape(0), W = texels.shape(1), C = texels.shape(2);
     const float* data = texels.data();
-    py::gil_scoped_release release;
-    return std::make_shared<MipMap>(data, static_cast<int>(H), static_cast<int>(W), static_cast<int>(C), wrap_u, wrap_v);
+    std::shared_ptr<MipMap> mip;
+    run_without_gil([&] {
+        mip = std::make_shared<MipMap>(data, static_cast<int>(H), static_cast<int>(W), static_cast<int>(C), wrap_u, wrap_v);
+    });
+    return mip;
 }
 
 py::array_t<float> level_array(const MipMap& mip, int l) {
     if (l < 0 || l >= mip.levels()) throw py::index_error("level out of range");
-    if (l > 0) {
-        py::gil_scoped_release release;
-        mip.build_pyramid();
-    }
+    if (l > 0) run_without_gil([&] { mip.build_pyramid(); });
     const Level& lv = mip.level(l);
     const int C = mip.channels();
     py::array_t<float> out({lv.height, lv.width, C});
@@ -155,10 +180,7 @@ py::tuple filter(const MipMap& mip, const F64& quads, const FilterOptions& opt) 
     py::array_t<uint8_t> path(n);
     const FilterOutput out{colors.mutable_data(), level.mutable_data(), texels.mutable_data(), path.mutable_data()};
     const double* q = quads.data();
-    {
-        py::gil_scoped_release release;
-        filter_batch(mip, q, n, opt, out);
-    }
+    run_without_gil([&] { filter_batch(mip, q, n, opt, out); });
     return py::make_tuple(colors, level, texels, path);
 }
 
@@ -168,10 +190,7 @@ py::array_t<uint8_t> paper_premise(const MipMap& mip, const F64& quads, int M, S
     py::array_t<uint8_t> result(n);
     uint8_t* r = result.mutable_data();
     const double* q = quads.data();
-    {
-        py::gil_scoped_release release;
-        paper_premise_batch(mip, q, n, M, snapping, threads, r);
-    }
+    run_without_gil([&] { paper_premise_batch(mip, q, n, M, snapping, threads, r); });
     return result;
 }
 
@@ -186,14 +205,14 @@ py::array table_weights(int M, Snapping snapping, int a, int b, bool bytes, bool
     const TableSpec spec = spec_of(M, snapping, a, b);
     std::unique_ptr<WeightTable> fresh;
     const WeightTable* t;
-    if (cached) {
-        py::gil_scoped_release release;
-        t = &TableCache::instance().get(spec);
-    } else {
-        py::gil_scoped_release release;
-        fresh = std::make_unique<WeightTable>(build_table(spec));
-        t = fresh.get();
-    }
+    run_without_gil([&] {
+        if (cached) {
+            t = &TableCache::instance().get(spec);
+        } else {
+            fresh = std::make_unique<WeightTable>(build_table(spec));
+            t = fresh.get();
+        }
+    });
     const std::vector<int64_t> shape{t->triangles, M};
     if (bytes) {
         py::array_t<uint8_t> out(shape);
@@ -208,14 +227,13 @@ py::array table_weights(int M, Snapping snapping, int a, int b, bool bytes, bool
 py::dict paper_structure(int M, Snapping snapping, int a, int b) {
     const TableSpec spec = spec_of(M, snapping, a, b);
     size_t stage[3], w, pointers;
-    {
-        py::gil_scoped_release release;
+    run_without_gil([&] {
         const WeightTable t = build_table(spec);
         const PaperStructure ps = build_paper_structure(t);
         stage[0] = ps.stage1.size(), stage[1] = ps.stage2.size(), stage[2] = ps.stage3.size();
         w = ps.W.size();
         pointers = ps.pointers();
-    }
+    });
     py::dict d;
     d["weights"] = w;
     d["pointers"] = pointers;

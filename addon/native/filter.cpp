@@ -18,6 +18,16 @@ namespace {
 // together, large enough that taking one costs next to nothing.
 constexpr int64_t kChunk = 256;
 
+// Pixels a worker takes at a time in `opt`'s mode: kChunk, fewer where a pixel
+// costs more than kSamplesPerChunk / kChunk bilinear samples (supersample's n^2,
+// up to 65536). Workers ask whether to stop between chunks (parallel.h), so a
+// chunk's cost bounds how long Ctrl-C waits.
+constexpr int64_t kSamplesPerChunk = kChunk * 64;
+int64_t chunk_pixels(const FilterOptions& opt) {
+    if (opt.mode != Mode::Supersample) return kChunk;
+    return std::clamp<int64_t>(kSamplesPerChunk / (int64_t{opt.supersample} * opt.supersample), 1, kChunk);
+}
+
 // Pixels each worker must have before a batch takes it: waking a sleeping
 // pool thread delays the caller, so a worker should get several times that
 // delay of work, or two threads are slower than one (`benchmarks/threads.py`
@@ -60,9 +70,9 @@ inline void store(const FilterOutput& o, int C, int64_t k, const Sample& s) {
 // Runs sample(fp) over the batch: the mode is dispatched once per batch, so
 // each mode's loop is compiled with its filter inlined.
 template <class SampleFn>
-void run_batch(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
-               SampleFn&& sample) {
-    parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
+void run_batch(const MipMap& mip, const double* quads, int64_t n, int64_t chunk, int threads,
+               const FilterOutput& out, SampleFn&& sample) {
+    parallel_for(n, chunk, threads, [&](int64_t begin, int64_t end) {
         // Locals, not references: the byte store to path may alias anything
         // in memory, which made every pixel reload the channel count and the
         // output pointers.
@@ -124,9 +134,12 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
     const bool level0_only = opt.mode == Mode::Nearest || opt.mode == Mode::Bilinear ||
                              opt.mode == Mode::Reference || opt.mode == Mode::Supersample;
     if (!level0_only) mip.build_pyramid();
+    // Built here, on the caller's thread, which polls for interruption while
+    // it builds; the workers would wait on its mutex.
+    if (opt.mode == Mode::Reference) mip.row_prefix();
     FFMFilter ffm(mip, opt);
     const int threads = batch_workers(n, opt.mode, opt.threads);
-    auto run = [&](auto&& sample) { run_batch(mip, quads, n, threads, out, sample); };
+    auto run = [&](auto&& sample) { run_batch(mip, quads, n, chunk_pixels(opt), threads, out, sample); };
     switch (opt.mode) {
         case Mode::Nearest: return run([&](const Footprint& fp) { return sample_nearest(mip, fp); });
         case Mode::Bilinear: return run([&](const Footprint& fp) { return sample_bilinear(mip, fp); });

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "parallel.h"
+
 namespace ffmip {
 
 namespace {
@@ -40,23 +42,27 @@ Color4 reduce(const Color4* a, const Color4* b, const Color4* c, const Tap& t) {
     return r;
 }
 
-// Fills dst (its size already set) from the level below it.
+// Fills dst (its size already set) from the level below it; check_interrupt()
+// between rows.
 void reduce_level(const Level& src, Level& dst) {
 
     // Reduce rows (u), then columns (v): the box is separable.
     const std::vector<Tap> tu = reduction_taps(src.width, dst.width);
     std::vector<Color4> rows(static_cast<size_t>(dst.width) * src.height);
-    for (int j = 0; j < src.height; ++j)
+    for (int j = 0; j < src.height; ++j) {
+        check_interrupt();
         for (int i = 0; i < dst.width; ++i) {
             const Tap& t = tu[i];
             const Color4* s = &src.at(t.first, j);
             rows[static_cast<size_t>(j) * dst.width + i] =
                 reduce(s, t.count > 1 ? s + 1 : s, t.count > 2 ? s + 2 : s, t);
         }
+    }
 
     const std::vector<Tap> tv = reduction_taps(src.height, dst.height);
     dst.texels.resize(static_cast<size_t>(dst.width) * dst.height);
     for (int j = 0; j < dst.height; ++j) {
+        check_interrupt();
         const Tap& t = tv[j];
         for (int i = 0; i < dst.width; ++i) {
             const Color4* s = &rows[static_cast<size_t>(t.first) * dst.width + i];
@@ -78,8 +84,11 @@ MipMap::MipMap(const float* texels, int height, int width, int channels, Wrap wr
     base.width = width;
     base.height = height;
     base.texels.resize(static_cast<size_t>(width) * height);
-    for (size_t k = 0; k < base.texels.size(); ++k)
-        for (int c = 0; c < channels; ++c) base.texels[k].v[c] = texels[k * channels + c];
+    for (int j = 0; j < height; ++j) {
+        check_interrupt();
+        for (size_t k = static_cast<size_t>(j) * width, end = k + width; k < end; ++k)
+            for (int c = 0; c < channels; ++c) base.texels[k].v[c] = texels[k * channels + c];
+    }
     levels_.push_back(std::move(base));
 
     while (levels_.back().width > 1 || levels_.back().height > 1) {
@@ -91,28 +100,34 @@ MipMap::MipMap(const float* texels, int height, int width, int channels, Wrap wr
 }
 
 void MipMap::build_pyramid() const {
-    std::call_once(pyramid_once_, [this] {
-        for (size_t l = 1; l < levels_.size(); ++l) reduce_level(levels_[l - 1], levels_[l]);
-        pyramid_built_ = true;
-    });
+    if (pyramid_built_.load(std::memory_order_acquire)) return;
+    std::lock_guard<std::mutex> lock(pyramid_mutex_);
+    if (pyramid_built_.load(std::memory_order_relaxed)) return;
+    for (size_t l = 1; l < levels_.size(); ++l) reduce_level(levels_[l - 1], levels_[l]);
+    pyramid_built_.store(true, std::memory_order_release);
 }
 
 const RowPrefix& MipMap::row_prefix() const {
-    std::call_once(prefix_once_, [this] {
+    if (const RowPrefix* p = prefix_ready_.load(std::memory_order_acquire)) return *p;
+    std::lock_guard<std::mutex> lock(prefix_mutex_);
+    if (!prefix_) {
         const Level& l0 = levels_[0];
         auto p = std::make_unique<RowPrefix>();
         p->width = l0.width;
         p->height = l0.height;
         p->channels = channels_;
         p->sums.assign(static_cast<size_t>(l0.height) * (l0.width + 1) * channels_, 0.0);
-        for (int j = 0; j < l0.height; ++j)
+        for (int j = 0; j < l0.height; ++j) {
+            check_interrupt();
             for (int i = 0; i < l0.width; ++i) {
                 const double* prev = p->at(i, j);
                 double* next = const_cast<double*>(p->at(i + 1, j));
                 for (int c = 0; c < channels_; ++c) next[c] = prev[c] + l0.at(i, j).v[c];
             }
+        }
         prefix_ = std::move(p);
-    });
+        prefix_ready_.store(prefix_.get(), std::memory_order_release);
+    }
     return *prefix_;
 }
 

@@ -86,6 +86,7 @@ struct RowPrefix {
 class MipMap {
   public:
     // texels: height x width x channels float32, row 0 at v = 0, channels 1..4.
+    // Stops with Interrupted (parallel.h) between rows of the copy.
     MipMap(const float* texels, int height, int width, int channels, Wrap wrap_u, Wrap wrap_v);
     MipMap(const MipMap&) = delete;
     MipMap& operator=(const MipMap&) = delete;
@@ -100,7 +101,8 @@ class MipMap {
     }
 
     // Computes levels 1 and up, once; thread-safe. Call before any filter that
-    // reads them starts its threads.
+    // reads them starts its threads. Stops with Interrupted between rows where
+    // the work must stop; the next call starts again.
     void build_pyramid() const;
     bool pyramid_built() const { return pyramid_built_.load(); }
     Wrap wrap_u() const { return wrap_u_; }
@@ -116,7 +118,8 @@ class MipMap {
         return lv.at(i, j);
     }
 
-    // Built on first use (it costs 8 bytes per texel and channel), thread-safe.
+    // Built on first use (it costs 8 bytes per texel and channel), thread-safe;
+    // a build stopped by Interrupted is started again by the next call.
     const RowPrefix& row_prefix() const;
 
   private:
@@ -124,9 +127,13 @@ class MipMap {
     int channels_;
     Wrap wrap_u_, wrap_v_;
     double uv_limit_;
-    mutable std::once_flag pyramid_once_, prefix_once_;
+    // Mutexes, not std::once_flag: a build may stop with Interrupted, and a
+    // call_once left by an exception hangs the next call on some libstdc++
+    // targets (GCC bug 66146).
+    mutable std::mutex pyramid_mutex_, prefix_mutex_;
     mutable std::atomic<bool> pyramid_built_{false};
     mutable std::unique_ptr<RowPrefix> prefix_;
+    mutable std::atomic<const RowPrefix*> prefix_ready_{nullptr};
 };
 
 }  // namespace ffmip

@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <system_error>
 #include <thread>
+#include <utility>
 
 #ifndef _WIN32
 #include <pthread.h>
@@ -19,6 +20,40 @@ namespace ffmip {
 int worker_count(int threads) {
     return threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
+
+namespace {
+
+// The scope whose work the thread does (InterruptScope, AdoptInterruptScope).
+thread_local InterruptScope* current_scope = nullptr;
+
+}  // namespace
+
+InterruptScope::InterruptScope(std::function<bool()> poll)
+    : poll_(std::move(poll)), owner_(std::this_thread::get_id()),
+      next_poll_(std::chrono::steady_clock::now() + kInterruptPoll), outer_(current_scope) {
+    current_scope = this;
+}
+
+InterruptScope::~InterruptScope() { current_scope = outer_; }
+
+bool InterruptScope::check() {
+    if (stopped()) return true;
+    if (std::this_thread::get_id() != owner_) return false;
+    const auto now = std::chrono::steady_clock::now();
+    if (now < next_poll_) return false;
+    if (poll_()) stop_.store(true, std::memory_order_relaxed);
+    // From after the poll: taking the GIL may have waited for another thread.
+    next_poll_ = std::chrono::steady_clock::now() + kInterruptPoll;
+    return stopped();
+}
+
+InterruptScope* current_interrupt_scope() { return current_scope; }
+
+AdoptInterruptScope::AdoptInterruptScope(InterruptScope* scope) : saved_(current_scope) {
+    if (scope) current_scope = scope;
+}
+
+AdoptInterruptScope::~AdoptInterruptScope() { current_scope = saved_; }
 
 namespace {
 
@@ -88,7 +123,13 @@ class WorkerPool {
             }
             lock.lock();
         }
-        done_.wait(lock, [&] { return running_ == 0; });
+        // The caller's scope polls while the others finish (a chunk can run
+        // for seconds): without the GIL held, as the poll takes it.
+        while (!done_.wait_for(lock, std::chrono::milliseconds(10), [&] { return running_ == 0; })) {
+            lock.unlock();
+            interrupted();
+            lock.lock();
+        }
         task_ = nullptr;
         return true;
     }

@@ -4,11 +4,14 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <functional>
 #include <stdexcept>
 
 #include "raster.h"
 
 namespace py = pybind11;
+
+void run_without_gil(const std::function<void()>& work);  // bindings.cpp: stoppable by Ctrl-C
 
 namespace ffmip {
 namespace {
@@ -57,10 +60,7 @@ py::tuple rasterize_py(int width, int height, const F64& rays, const F64& projec
     py::array_t<double> uv({height, width, 2});
     const RasterOutput out{quads.mutable_data(), mask.mutable_data(), object.mutable_data(), triangle.mutable_data(),
                            clipped.mutable_data(), uv.mutable_data()};
-    {
-        py::gil_scoped_release release;
-        rasterize(cam, tris, threads, out);
-    }
+    run_without_gil([&] { rasterize(cam, tris, threads, out); });
     return py::make_tuple(quads, mask, object, triangle, clipped, uv);
 }
 

@@ -8,8 +8,10 @@
 // The cost follows the quad's perimeter in texels, not its area.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "coverage.h"
+#include "parallel.h"
 #include "sampling.h"
 
 namespace ffmip {
@@ -126,6 +128,10 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     const Level& l0 = mip.level(0);
     const int W = rp.width;
     const bool ref_inside = i_ref >= 0 && i_ref <= W;
+    // Pieces walked: the cost, which follows the perimeter in texels (up to
+    // about 2^31 within uv_limit), so it is counted in 64 bits and the walk
+    // asks every 2^16 pieces whether to stop.
+    int64_t pieces = 0;
     auto read_texel = [&](int i, int row) {
         const Color4 t = i >= 0 && i < W ? l0.at(i, row) : mip.texel(0, i, row);
         for (int c = 0; c < C; ++c) t_minus_a[c] = double(t.v[c]) - anchor_d[c];
@@ -137,7 +143,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
         for (int k = 0; k < n; ++k)
             walk_segment(v[k], v[(k + 1) % n], [&](int i, int j, Vec2 a, Vec2 b) {
                 const double dy = (b.y - a.y) * sign;
-                ++r.texels;
+                if ((++pieces & 0xffff) == 0) check_interrupt();
                 if (dy == 0) return;
                 const double fx = 0.5 * (a.x + b.x) - i;
                 int row = j;
@@ -165,6 +171,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
             });
     }
     for (int c = 0; c < C; ++c) r.color.v[c] = static_cast<float>(anchor.v[c] + integral[c] / region.area);
+    r.texels = static_cast<int32_t>(std::min<int64_t>(pieces, INT32_MAX));
     return r;
 }
 

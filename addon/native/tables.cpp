@@ -14,6 +14,7 @@
 #include <tuple>
 
 #include "coverage.h"
+#include "parallel.h"
 
 namespace ffmip {
 
@@ -34,7 +35,8 @@ WeightTable build_table(const TableSpec& spec) {
     if (n > kMaxPositions) throw std::invalid_argument("table has more snap positions than triple_index() covers");
     t.triangles = static_cast<int64_t>(n) * (n - 1) * (n - 2) / 6;
     t.weights.assign(static_cast<size_t>(t.triangles) * spec.M, 0.f);
-    for (int k = 2; k < n; ++k)
+    for (int k = 2; k < n; ++k) {
+        check_interrupt();  // parallel.h: large tables are long to build
         for (int j = 1; j < k; ++j)
             for (int i = 0; i < j; ++i) {
                 const Vec2 tri[3] = {spec.position(i), spec.position(j), spec.position(k)};
@@ -48,6 +50,7 @@ WeightTable build_table(const TableSpec& spec) {
                 for (int y = 0; y < spec.b; ++y)
                     for (int x = 0; x < spec.a; ++x) w[x + y * spec.a] = static_cast<float>(grid.coverage(x, y));
             }
+    }
     t.byte_weights.resize(t.weights.size());
     for (size_t k = 0; k < t.weights.size(); ++k)
         t.byte_weights[k] = static_cast<uint8_t>(std::lround(255.0 * t.weights[k]));
