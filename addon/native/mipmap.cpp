@@ -45,29 +45,26 @@ Color4 reduce(const Color4* a, const Color4* b, const Color4* c, const Tap& t) {
 // Fills dst (its size already set) from the level below it; check_interrupt()
 // between rows.
 void reduce_level(const Level& src, Level& dst) {
-
-    // Reduce rows (u), then columns (v): the box is separable.
+    // Reduce rows (u), then columns (v): the box is separable. A row of dst
+    // needs at most three source rows reduced in u, done as it needs them, so
+    // the build holds three rows of dst's width beyond the levels themselves.
     const std::vector<Tap> tu = reduction_taps(src.width, dst.width);
-    std::vector<Color4> rows(static_cast<size_t>(dst.width) * src.height);
-    for (int j = 0; j < src.height; ++j) {
-        check_interrupt();
-        for (int i = 0; i < dst.width; ++i) {
-            const Tap& t = tu[i];
-            const Color4* s = &src.at(t.first, j);
-            rows[static_cast<size_t>(j) * dst.width + i] =
-                reduce(s, t.count > 1 ? s + 1 : s, t.count > 2 ? s + 2 : s, t);
-        }
-    }
-
     const std::vector<Tap> tv = reduction_taps(src.height, dst.height);
-    dst.texels.resize(static_cast<size_t>(dst.width) * dst.height);
+    const size_t W = static_cast<size_t>(dst.width);
+    std::vector<Color4> rows(3 * W);
+    dst.texels.resize(W * dst.height);
     for (int j = 0; j < dst.height; ++j) {
         check_interrupt();
         const Tap& t = tv[j];
+        for (int r = 0; r < std::max(1, t.count); ++r)
+            for (int i = 0; i < dst.width; ++i) {
+                const Tap& h = tu[i];
+                const Color4* s = &src.at(h.first, t.first + r);
+                rows[r * W + i] = reduce(s, h.count > 1 ? s + 1 : s, h.count > 2 ? s + 2 : s, h);
+            }
         for (int i = 0; i < dst.width; ++i) {
-            const Color4* s = &rows[static_cast<size_t>(t.first) * dst.width + i];
-            dst.texels[static_cast<size_t>(j) * dst.width + i] =
-                reduce(s, t.count > 1 ? s + dst.width : s, t.count > 2 ? s + 2 * dst.width : s, t);
+            const Color4* s = &rows[i];
+            dst.texels[j * W + i] = reduce(s, t.count > 1 ? s + W : s, t.count > 2 ? s + 2 * W : s, t);
         }
     }
 }
@@ -107,25 +104,27 @@ void MipMap::build_pyramid() const {
     pyramid_built_.store(true, std::memory_order_release);
 }
 
+RowPrefix::RowPrefix(const Level& level0, int channels)
+    : level0_(level0), channels_(channels), per_row_((level0.width - 1) / kStride + 2) {
+    kept_.resize(static_cast<size_t>(level0.height) * per_row_ * channels);
+    for (int j = 0; j < level0.height; ++j) {
+        check_interrupt();
+        double run[4] = {0, 0, 0, 0};
+        double* kept = &kept_[static_cast<size_t>(j) * per_row_ * channels];
+        for (int i = 0; i < level0.width; ++i) {
+            if (i % kStride == 0) kept = std::copy_n(run, channels, kept);
+            const Color4& t = level0.at(i, j);
+            for (int c = 0; c < channels; ++c) run[c] += t.v[c];
+        }
+        std::copy_n(run, channels, kept);  // the total
+    }
+}
+
 const RowPrefix& MipMap::row_prefix() const {
     if (const RowPrefix* p = prefix_ready_.load(std::memory_order_acquire)) return *p;
     std::lock_guard<std::mutex> lock(prefix_mutex_);
     if (!prefix_) {
-        const Level& l0 = levels_[0];
-        auto p = std::make_unique<RowPrefix>();
-        p->width = l0.width;
-        p->height = l0.height;
-        p->channels = channels_;
-        p->sums.assign(static_cast<size_t>(l0.height) * (l0.width + 1) * channels_, 0.0);
-        for (int j = 0; j < l0.height; ++j) {
-            check_interrupt();
-            for (int i = 0; i < l0.width; ++i) {
-                const double* prev = p->at(i, j);
-                double* next = const_cast<double*>(p->at(i + 1, j));
-                for (int c = 0; c < channels_; ++c) next[c] = prev[c] + l0.at(i, j).v[c];
-            }
-        }
-        prefix_ = std::move(p);
+        prefix_ = std::make_unique<RowPrefix>(levels_[0], channels_);
         prefix_ready_.store(prefix_.get(), std::memory_order_release);
     }
     return *prefix_;

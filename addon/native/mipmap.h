@@ -12,6 +12,7 @@
 // level-l texel still spans W0/Wl level-0 texels (2^l for power-of-two sizes).
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -72,15 +73,47 @@ struct Level {
 };
 
 // Per-row running sums of level 0 in double precision, for the exact reference:
-// sum(row j, column i) = sum of texels (m, j) for m < i, per channel.
-struct RowPrefix {
-    int width = 0, height = 0, channels = 0;
-    std::vector<double> sums;  // [row][0..width][channel]
+// R_j(i) = the sum of texels (m, j) for m < i, per channel, added in order of
+// m. Kept only every kStride columns and at the row's end (8 bytes per channel
+// per kStride texels, not per texel: docs/memory.md); sum() adds the at most
+// kStride - 1 texels after the kept column before i, in the same order, so it
+// returns the bits a sum kept at every column would.
+class RowPrefix {
+  public:
+    static constexpr int kStride = 16;
 
-    const double* at(int i, int j) const {
-        FFMIP_DCHECK(i >= 0 && i <= width && j >= 0 && j < height);
-        return &sums[(static_cast<size_t>(j) * (width + 1) + i) * channels];
+    // Sums level0's rows (channels 1..4), stopping with Interrupted
+    // (parallel.h) between rows where the work must stop.
+    RowPrefix(const Level& level0, int channels);
+
+    int width() const { return level0_.width; }
+    int height() const { return level0_.height; }
+    // Memory held, in bytes.
+    size_t bytes() const { return kept_.size() * sizeof(double); }
+
+    // R_j(i) for i in [0, width] into out[0 .. C), C = the channel count.
+    template <int C>
+    void sum(int i, int j, double* out) const {
+        FFMIP_DCHECK(C == channels_ && i >= 0 && i <= width() && j >= 0 && j < height());
+        if (i == width()) {
+            std::copy_n(total(j), C, out);
+            return;
+        }
+        const int k = i / kStride;
+        std::copy_n(&kept_[(static_cast<size_t>(j) * per_row_ + k) * C], C, out);
+        for (int m = k * kStride; m < i; ++m) {
+            const Color4& t = level0_.at(m, j);
+            for (int c = 0; c < C; ++c) out[c] += t.v[c];
+        }
     }
+    // R_j(width): the row's total, channels_ values.
+    const double* total(int j) const { return &kept_[(static_cast<size_t>(j) * per_row_ + per_row_ - 1) * channels_]; }
+
+  private:
+    const Level& level0_;
+    int channels_;
+    int per_row_;  // kept sums a row: columns 0, kStride, 2 kStride, ... <= width - 1, and width
+    std::vector<double> kept_;  // [row][kept column][channel]
 };
 
 class MipMap {
@@ -118,8 +151,8 @@ class MipMap {
         return lv.at(i, j);
     }
 
-    // Built on first use (it costs 8 bytes per texel and channel), thread-safe;
-    // a build stopped by Interrupted is started again by the next call.
+    // Built on first use, thread-safe; a build stopped by Interrupted is
+    // started again by the next call.
     const RowPrefix& row_prefix() const;
 
   private:

@@ -10,8 +10,9 @@
 #include <cmath>
 #include <cstdint>
 
-#include "coverage.h"
 #include "parallel.h"
+
+#include "coverage.h"
 #include "sampling.h"
 
 namespace ffmip {
@@ -19,22 +20,23 @@ namespace ffmip {
 namespace {
 
 // Running sum R_j(i) of row j for any column i (wrapped row j), per channel
-// (C of them, rp.channels): whole periods under repeat, the edge texel
+// (C of them, the texture's channels): whole periods under repeat, the edge texel
 // continued under clamp, nothing beyond the texture under black, and under
 // mirror whole periods of 2 W texels, whose second half runs the row
 // backwards: R(W + k) = total + (total - R(W - k)) for k in [0, W].
 template <int C>
 void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) {
-    const int W = rp.width;
+    const int W = rp.width();
     if (i >= 0 && i <= W) {
-        std::copy_n(rp.at(i, j), C, out);
+        rp.sum<C>(i, j, out);
         return;
     }
-    const double* total = rp.at(W, j);
+    const double* total = rp.total(j);
+    double part[C];
     switch (mip.wrap_u()) {
         case Wrap::Repeat: {
             const int q = static_cast<int>(std::floor(static_cast<double>(i) / W));
-            const double* part = rp.at(i - q * W, j);
+            rp.sum<C>(i - q * W, j, part);
             for (int c = 0; c < C; ++c) out[c] = q * total[c] + part[c];
             return;
         }
@@ -50,11 +52,11 @@ void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) 
             const int q = static_cast<int>(std::floor(static_cast<double>(i) / (2 * W)));
             const int r = i - q * 2 * W;  // in [0, 2 W)
             if (r <= W) {
-                const double* part = rp.at(r, j);
+                rp.sum<C>(r, j, part);
                 for (int c = 0; c < C; ++c) out[c] = 2 * q * total[c] + part[c];
             } else {
-                const double* back = rp.at(2 * W - r, j);
-                for (int c = 0; c < C; ++c) out[c] = (2 * q + 2) * total[c] - back[c];
+                rp.sum<C>(2 * W - r, j, part);
+                for (int c = 0; c < C; ++c) out[c] = (2 * q + 2) * total[c] - part[c];
             }
             return;
         }
@@ -100,7 +102,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     if (region.empty(box.extent())) return edge_mean(mip, 0, q);
 
     const RowPrefix& rp = mip.row_prefix();
-    const int H = rp.height;
+    const int H = rp.height();
     // Running sums are taken relative to the column left of the quad: a per-row
     // constant integrates to zero around a closed loop, and this keeps the
     // terms small where the quad is far from column 0.
@@ -122,12 +124,11 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     // In double once: the anchor, and the texel of the current piece minus it.
     double anchor_d[4], t_minus_a[4] = {0, 0, 0, 0};
     for (int c = 0; c < 4; ++c) anchor_d[c] = anchor.v[c];
-    // Columns i_ref and i inside the texture, as they mostly are (under repeat
-    // the batch shifts a footprint by whole periods to the first one), read
-    // their running sums and texel in place, without the wrap rules.
+    // Column i inside the texture, as it mostly is (under repeat the batch
+    // shifts a footprint by whole periods to the first one), reads its texel
+    // in place, without the wrap rules.
     const Level& l0 = mip.level(0);
-    const int W = rp.width;
-    const bool ref_inside = i_ref >= 0 && i_ref <= W;
+    const int W = rp.width();
     // Pieces walked: the cost, which follows the perimeter in texels (up to
     // about 2^31 within uv_limit), so it is counted in 64 bits and the walk
     // asks every 2^16 pieces whether to stop.
@@ -156,14 +157,9 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
                     for (int c = 0; c < C; ++c) D[c] += t_minus_a[c];
                     read_texel(i, row);
                 } else if (row != cur_row || i != cur_i) {
-                    const double *at_i = sum, *at_ref = base;
-                    if (ref_inside && i >= 0 && i <= W) {
-                        at_i = rp.at(i, row), at_ref = rp.at(i_ref, row);
-                    } else {
-                        row_sum<C>(mip, rp, i, row, sum);
-                        row_sum<C>(mip, rp, i_ref, row, base);
-                    }
-                    for (int c = 0; c < C; ++c) D[c] = (at_i[c] - at_ref[c]) - anchor_d[c] * (i - i_ref);
+                    row_sum<C>(mip, rp, i, row, sum);
+                    row_sum<C>(mip, rp, i_ref, row, base);
+                    for (int c = 0; c < C; ++c) D[c] = (sum[c] - base[c]) - anchor_d[c] * (i - i_ref);
                     read_texel(i, row);
                 }
                 cur_row = row, cur_i = i;

@@ -1,0 +1,44 @@
+"""The exact reference's running sums cost a small fraction of the texture:
+measured as the growth of a fresh process's peak resident memory over its
+first reference call (the MipMap already built), against the texture's size."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+CHILD = r"""
+import json, resource, sys
+import numpy as np
+import ffmip
+
+def peak():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # bytes (Linux: KiB)
+
+channels = int(sys.argv[1])
+texels = np.random.default_rng(0).random((2048, 2048, channels), dtype=np.float32)
+mip = ffmip.MipMap(texels)
+# Footprints whose edges reach every row of the texture.
+u = np.linspace(0.0, 1.0, 33)
+quads = np.array([[[a, 0.0], [b, 0.0], [b, 1.0], [a, 1.0]] for a, b in zip(u[:-1], u[1:])])
+before = peak()
+ffmip.filter(mip, quads, "reference")
+print(json.dumps({"grew": peak() - before, "texture": texels.nbytes}))
+"""
+
+
+def _growth(channels: int) -> dict:
+    run = subprocess.run([sys.executable, "-c", CHILD, str(channels)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    return json.loads(run.stdout)
+
+
+def test_reference_sums_cost_under_a_quarter_of_the_texture():
+    # Sums at every column cost 8 bytes a channel a texel, twice the float32
+    # texture: 32 MiB here for one channel, 128 MiB for four. Kept every 16
+    # columns they cost an eighth of the texture, 2 or 8 MiB (and the process
+    # a MiB or so more for the call itself).
+    for channels in (1, 4):
+        r = _growth(channels)
+        assert r["grew"] < r["texture"] / 4, r
