@@ -1,12 +1,15 @@
 """The exact reference's running sums cost a small fraction of the texture:
 measured as the growth of a fresh process's peak resident memory over its
-first reference call (the MipMap already built), against the texture's size."""
+first reference call (the MipMap already built), against the texture's size;
+and benchmarks/memory.py, which docs/memory.md quotes, runs."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+
+from helpers import run_benchmark
 
 CHILD = r"""
 import json, resource, sys
@@ -42,3 +45,9 @@ def test_reference_sums_cost_under_a_quarter_of_the_texture():
     for channels in (1, 4):
         r = _growth(channels)
         assert r["grew"] < r["texture"] / 4, r
+
+
+def test_memory_benchmark_reports_each_mode_it_is_given():
+    run = run_benchmark("memory.py", "--size", "64", "--pixels", "4", "--modes", "nearest,reference")
+    rows = [line.split()[0] for line in run.stdout.splitlines()[2:4]]
+    assert rows == ["nearest", "reference"] and "ffm's tables" in run.stdout
