@@ -42,9 +42,9 @@ def alarm_raises(seconds):
 """
 
 SIGINT_CHILD = PRELUDE + r"""
-mode, options = sys.argv[1], json.loads(sys.argv[2])
+mode, options, pixels = sys.argv[1], json.loads(sys.argv[2]), int(sys.argv[3])
 mip = ffmip.MipMap(random_texture(1024, 1024, 4))
-q = long_batch(4000, 1000.0)
+q = long_batch(pixels, 1000.0)
 t = time.perf_counter()
 ffmip.filter(mip, q[:4], mode, threads=1, **options)
 estimate = (time.perf_counter() - t) / 4 * len(q) / 2
@@ -57,9 +57,11 @@ print("finished", flush=True)
 DEADLINE = 2.0
 
 
-@pytest.mark.parametrize("mode,options", [("reference", {}), ("supersample", {"supersample": 256})])
-def test_sigint_stops_a_long_filter_within_the_deadline(mode, options):
-    child = subprocess.Popen([sys.executable, "-c", f"UNIT = {UNIT!r}\n" + SIGINT_CHILD, mode, json.dumps(options)],
+@pytest.mark.parametrize("mode,options,pixels", [("reference", {}, 20_000),
+                                                ("supersample", {"supersample": 256}, 200_000)])
+def test_sigint_stops_a_long_filter_within_the_deadline(mode, options, pixels):
+    child = subprocess.Popen([sys.executable, "-c", f"UNIT = {UNIT!r}\n" + SIGINT_CHILD, mode, json.dumps(options),
+                              str(pixels)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = child.stdout.readline().split()
