@@ -31,6 +31,14 @@ void register_raster(py::module_& m);  // raster_bindings.cpp
 // the worker pool is ready for the next call. Declared again in raster_bindings.cpp.
 void run_without_gil(const std::function<void()>& work) {
     InterruptScope scope([] {
+        // Once the interpreter finalizes, a thread that takes the GIL exits
+        // (pthread_exit) in the middle of the work: a thread left running at
+        // exit polls no more, and takes the GIL only when its work is done.
+#if PY_VERSION_HEX >= 0x030D0000
+        if (Py_IsFinalizing()) return false;
+#else
+        if (_Py_IsFinalizing()) return false;
+#endif
         py::gil_scoped_acquire gil;
         return PyErr_CheckSignals() != 0;
     });

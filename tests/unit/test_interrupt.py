@@ -121,16 +121,22 @@ report["same bits after builds"] = all(
     for m in ("trilinear", "reference"))
 
 # A non-main thread's filter: signals reach the main thread only, which stops
-# waiting for it; the thread's call runs to its end and is right.
-medium = long_batch(80, 30.0, seed=5)
+# waiting for it; the thread's call runs to its end and is right. (The main
+# thread waits on an Event: Python 3.11's Thread.join, interrupted, marks a
+# running thread stopped.)
+medium = long_batch(300, 30.0, seed=5)
 expected = ffmip.filter(mip, medium, "reference", threads=2)
-results = []
-worker = threading.Thread(target=lambda: results.append(ffmip.filter(mip, medium, "reference", threads=2)))
-t = time.perf_counter()
+results, done = [], threading.Event()
+
+def work():
+    results.append(ffmip.filter(mip, medium, "reference", threads=2))
+    done.set()
+
+worker = threading.Thread(target=work)
 worker.start()
 alarm_raises(0.05)
-report["main thread stopped"] = interrupted(lambda: worker.join())
-report["main thread stopped while the thread ran"] = worker.is_alive()
+report["main thread stopped"] = interrupted(lambda: done.wait())
+report["main thread stopped while the thread ran"] = not done.is_set()
 worker.join()
 report["thread's result right"] = len(results) == 1 and same_bits(results[0].colors, expected.colors)
 print(json.dumps(report))
