@@ -199,7 +199,9 @@ def filter(mip: MipMap, quads, options: FilterOptions | str | None = None, /, **
 
     Raises:
         OptionTypeError / OptionValueError naming the argument or option that
-        is wrong.
+        is wrong. KeyboardInterrupt (or what another signal handler raises)
+        soon after Ctrl-C on the main thread, however long the batch
+        (docs/memory.md): nothing is returned then, and the next call works.
     """
     _mipmap(mip)
     q, lead = _quads(quads)
