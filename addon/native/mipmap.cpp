@@ -104,15 +104,18 @@ void MipMap::build_pyramid() const {
     pyramid_built_.store(true, std::memory_order_release);
 }
 
-RowPrefix::RowPrefix(const Level& level0, int channels)
-    : level0_(level0), channels_(channels), per_row_((level0.width - 1) / kStride + 2) {
+RowPrefix::RowPrefix(const Level& level0, int channels) : level0_(level0), channels_(channels) {
+    const size_t full = static_cast<size_t>(level0.width + 1) * level0.height * channels * sizeof(double);
+    shift_ = full <= kFullBytes ? 0 : kSparseShift;
+    per_row_ = ((level0.width - 1) >> shift_) + 2;
     kept_.resize(static_cast<size_t>(level0.height) * per_row_ * channels);
+    const int mask = stride() - 1;
     for (int j = 0; j < level0.height; ++j) {
         check_interrupt();
         double run[4] = {0, 0, 0, 0};
         double* kept = &kept_[static_cast<size_t>(j) * per_row_ * channels];
         for (int i = 0; i < level0.width; ++i) {
-            if (i % kStride == 0) kept = std::copy_n(run, channels, kept);
+            if ((i & mask) == 0) kept = std::copy_n(run, channels, kept);
             const Color4& t = level0.at(i, j);
             for (int c = 0; c < channels; ++c) run[c] += t.v[c];
         }

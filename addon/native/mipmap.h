@@ -74,13 +74,16 @@ struct Level {
 
 // Per-row running sums of level 0 in double precision, for the exact reference:
 // R_j(i) = the sum of texels (m, j) for m < i, per channel, added in order of
-// m. Kept only every kStride columns and at the row's end (8 bytes per channel
-// per kStride texels, not per texel: docs/memory.md); sum() adds the at most
-// kStride - 1 texels after the kept column before i, in the same order, so it
-// returns the bits a sum kept at every column would.
+// m. Kept at every column where that takes at most kFullBytes; on a larger
+// texture only every 16 columns and at each row's end (8 bytes per channel per
+// 16 texels, not per texel: docs/memory.md), and sum() adds the at most 15
+// texels after the kept column before i in the same order, so it returns the
+// bits a sum kept at every column would. (Every column's sums spare those
+// additions where the walk changes row at every step, as on thin footprints.)
 class RowPrefix {
   public:
-    static constexpr int kStride = 16;
+    static constexpr size_t kFullBytes = size_t{16} << 20;
+    static constexpr int kSparseShift = 4;  // log2 of the columns between kept sums
 
     // Sums level0's rows (channels 1..4), stopping with Interrupted
     // (parallel.h) between rows where the work must stop.
@@ -88,8 +91,8 @@ class RowPrefix {
 
     int width() const { return level0_.width; }
     int height() const { return level0_.height; }
-    // Memory held, in bytes.
-    size_t bytes() const { return kept_.size() * sizeof(double); }
+    // Columns from one kept sum to the next: 1 or 2^kSparseShift.
+    int stride() const { return 1 << shift_; }
 
     // R_j(i) for i in [0, width] into out[0 .. C), C = the channel count.
     template <int C>
@@ -99,12 +102,17 @@ class RowPrefix {
             std::copy_n(total(j), C, out);
             return;
         }
-        const int k = i / kStride;
+        const int k = i >> shift_;
         std::copy_n(&kept_[(static_cast<size_t>(j) * per_row_ + k) * C], C, out);
-        for (int m = k * kStride; m < i; ++m) {
+        for (int m = k << shift_; m < i; ++m) {
             const Color4& t = level0_.at(m, j);
             for (int c = 0; c < C; ++c) out[c] += t.v[c];
         }
+    }
+    // R_j(i) in place, for i in [0, width], where stride() is 1.
+    const double* at(int i, int j) const {
+        FFMIP_DCHECK(shift_ == 0 && i >= 0 && i <= width() && j >= 0 && j < height());
+        return &kept_[(static_cast<size_t>(j) * per_row_ + i) * channels_];
     }
     // R_j(width): the row's total, channels_ values.
     const double* total(int j) const { return &kept_[(static_cast<size_t>(j) * per_row_ + per_row_ - 1) * channels_]; }
@@ -112,7 +120,8 @@ class RowPrefix {
   private:
     const Level& level0_;
     int channels_;
-    int per_row_;  // kept sums a row: columns 0, kStride, 2 kStride, ... <= width - 1, and width
+    int shift_;    // log2(stride())
+    int per_row_;  // kept sums a row: columns 0, stride(), 2 stride(), ... <= width - 1, and width
     std::vector<double> kept_;  // [row][kept column][channel]
 };
 

@@ -124,11 +124,13 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     // In double once: the anchor, and the texel of the current piece minus it.
     double anchor_d[4], t_minus_a[4] = {0, 0, 0, 0};
     for (int c = 0; c < 4; ++c) anchor_d[c] = anchor.v[c];
-    // Column i inside the texture, as it mostly is (under repeat the batch
-    // shifts a footprint by whole periods to the first one), reads its texel
-    // in place, without the wrap rules.
+    // Columns i_ref and i inside the texture, as they mostly are (under repeat
+    // the batch shifts a footprint by whole periods to the first one), read
+    // their texel in place, without the wrap rules, and, where every column's
+    // running sums are kept, those too.
     const Level& l0 = mip.level(0);
     const int W = rp.width();
+    const bool ref_in_place = rp.stride() == 1 && i_ref >= 0 && i_ref <= W;
     // Pieces walked: the cost, which follows the perimeter in texels (up to
     // about 2^31 within uv_limit), so it is counted in 64 bits and the walk
     // asks every 2^16 pieces whether to stop.
@@ -157,9 +159,14 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
                     for (int c = 0; c < C; ++c) D[c] += t_minus_a[c];
                     read_texel(i, row);
                 } else if (row != cur_row || i != cur_i) {
-                    row_sum<C>(mip, rp, i, row, sum);
-                    row_sum<C>(mip, rp, i_ref, row, base);
-                    for (int c = 0; c < C; ++c) D[c] = (sum[c] - base[c]) - anchor_d[c] * (i - i_ref);
+                    const double *at_i = sum, *at_ref = base;
+                    if (ref_in_place && i >= 0 && i <= W) {
+                        at_i = rp.at(i, row), at_ref = rp.at(i_ref, row);
+                    } else {
+                        row_sum<C>(mip, rp, i, row, sum);
+                        row_sum<C>(mip, rp, i_ref, row, base);
+                    }
+                    for (int c = 0; c < C; ++c) D[c] = (at_i[c] - at_ref[c]) - anchor_d[c] * (i - i_ref);
                     read_texel(i, row);
                 }
                 cur_row = row, cur_i = i;

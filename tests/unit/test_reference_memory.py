@@ -1,7 +1,8 @@
 """The exact reference's running sums cost a small fraction of the texture:
 measured as the growth of a fresh process's peak resident memory over its
 first reference call (the MipMap already built), against the texture's size;
-and benchmarks/memory.py, which docs/memory.md quotes, runs."""
+the sums kept every 16 columns give the exact mean; and benchmarks/memory.py,
+which docs/memory.md quotes, runs."""
 
 from __future__ import annotations
 
@@ -9,7 +10,12 @@ import json
 import subprocess
 import sys
 
-from helpers import run_benchmark
+import numpy as np
+import pytest
+
+import ffmip
+import reference_impl as R
+from helpers import convex_quads, random_texture, run_benchmark
 
 CHILD = r"""
 import json, resource, sys
@@ -51,3 +57,16 @@ def test_memory_benchmark_reports_each_mode_it_is_given():
     run = run_benchmark("memory.py", "--size", "64", "--pixels", "4", "--modes", "nearest,reference")
     rows = [line.split()[0] for line in run.stdout.splitlines()[2:4]]
     assert rows == ["nearest", "reference"] and "ffm's tables" in run.stdout
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "black"])
+def test_sums_kept_every_16_columns_give_the_exact_box_mean(wrap):
+    # One channel, 2048 x 1100: sums at every column would take 18 MB, over
+    # RowPrefix::kFullBytes, so they are kept every 16 columns (smaller
+    # textures, as every other test's, keep them at every column).
+    h, w = 1100, 2048
+    mip = ffmip.MipMap(random_texture(h, w, 1, seed=7), wrap)
+    q = convex_quads(60, w, h, seed=12, size=(0.2, 40.0), centre=(-0.01, 1.01))
+    r = ffmip.filter(mip, q, mode="reference")
+    for k in range(len(q)):
+        np.testing.assert_allclose(r.colors[k], R.box_mean(mip.level(0), q[k], wrap, wrap), atol=2e-6)
