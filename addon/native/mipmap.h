@@ -82,8 +82,8 @@ struct Level {
 // additions where the walk changes row at every step, as on thin footprints.)
 class RowPrefix {
   public:
-    static constexpr size_t kFullBytes = size_t{16} << 20;
-    static constexpr int kSparseShift = 4;  // log2 of the columns between kept sums
+    static constexpr size_t kFullBytes = size_t{16} << 20;  // every column's sums up to this
+    static constexpr int kSparseShift = 4;                  // log2 of the columns between kept sums beyond
 
     // Sums level0's rows (channels 1..4), stopping with Interrupted
     // (parallel.h) between rows where the work must stop.

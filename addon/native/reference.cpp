@@ -10,9 +10,8 @@
 #include <cmath>
 #include <cstdint>
 
-#include "parallel.h"
-
 #include "coverage.h"
+#include "parallel.h"
 #include "sampling.h"
 
 namespace ffmip {
@@ -20,7 +19,7 @@ namespace ffmip {
 namespace {
 
 // Running sum R_j(i) of row j for any column i (wrapped row j), per channel
-// (C of them, the texture's channels): whole periods under repeat, the edge texel
+// (C of them, the texture's): whole periods under repeat, the edge texel
 // continued under clamp, nothing beyond the texture under black, and under
 // mirror whole periods of 2 W texels, whose second half runs the row
 // backwards: R(W + k) = total + (total - R(W - k)) for k in [0, W].
