@@ -12,6 +12,7 @@
 // level-l texel still spans W0/Wl level-0 texels (2^l for power-of-two sizes).
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -72,20 +73,62 @@ struct Level {
 };
 
 // Per-row running sums of level 0 in double precision, for the exact reference:
-// sum(row j, column i) = sum of texels (m, j) for m < i, per channel.
-struct RowPrefix {
-    int width = 0, height = 0, channels = 0;
-    std::vector<double> sums;  // [row][0..width][channel]
+// R_j(i) = the sum of texels (m, j) for m < i, per channel, added in order of
+// m. Kept at every column where that takes at most kFullBytes; on a larger
+// texture only every 16 columns and at each row's end (8 bytes per channel per
+// 16 texels, not per texel: docs/memory.md), and sum() adds the at most 15
+// texels after the kept column before i in the same order, so it returns the
+// bits a sum kept at every column would. (Every column's sums spare those
+// additions where the walk changes row at every step, as on thin footprints.)
+class RowPrefix {
+  public:
+    static constexpr size_t kFullBytes = size_t{16} << 20;  // every column's sums up to this
+    static constexpr int kSparseShift = 4;                  // log2 of the columns between kept sums beyond
 
-    const double* at(int i, int j) const {
-        FFMIP_DCHECK(i >= 0 && i <= width && j >= 0 && j < height);
-        return &sums[(static_cast<size_t>(j) * (width + 1) + i) * channels];
+    // Sums level0's rows (channels 1..4), stopping with Interrupted
+    // (parallel.h) between rows where the work must stop.
+    RowPrefix(const Level& level0, int channels);
+
+    int width() const { return level0_.width; }
+    int height() const { return level0_.height; }
+    // Columns from one kept sum to the next: 1 or 2^kSparseShift.
+    int stride() const { return 1 << shift_; }
+
+    // R_j(i) for i in [0, width] into out[0 .. C), C = the channel count.
+    template <int C>
+    void sum(int i, int j, double* out) const {
+        FFMIP_DCHECK(C == channels_ && i >= 0 && i <= width() && j >= 0 && j < height());
+        if (i == width()) {
+            std::copy_n(total(j), C, out);
+            return;
+        }
+        const int k = i >> shift_;
+        std::copy_n(&kept_[(static_cast<size_t>(j) * per_row_ + k) * C], C, out);
+        for (int m = k << shift_; m < i; ++m) {
+            const Color4& t = level0_.at(m, j);
+            for (int c = 0; c < C; ++c) out[c] += t.v[c];
+        }
     }
+    // R_j(i) in place, for i in [0, width], where stride() is 1.
+    const double* at(int i, int j) const {
+        FFMIP_DCHECK(shift_ == 0 && i >= 0 && i <= width() && j >= 0 && j < height());
+        return &kept_[(static_cast<size_t>(j) * per_row_ + i) * channels_];
+    }
+    // R_j(width): the row's total, channels_ values.
+    const double* total(int j) const { return &kept_[(static_cast<size_t>(j) * per_row_ + per_row_ - 1) * channels_]; }
+
+  private:
+    const Level& level0_;
+    int channels_;
+    int shift_;    // log2(stride())
+    int per_row_;  // kept sums a row: columns 0, stride(), 2 stride(), ... <= width - 1, and width
+    std::vector<double> kept_;  // [row][kept column][channel]
 };
 
 class MipMap {
   public:
     // texels: height x width x channels float32, row 0 at v = 0, channels 1..4.
+    // Stops with Interrupted (parallel.h) between rows of the copy.
     MipMap(const float* texels, int height, int width, int channels, Wrap wrap_u, Wrap wrap_v);
     MipMap(const MipMap&) = delete;
     MipMap& operator=(const MipMap&) = delete;
@@ -100,7 +143,8 @@ class MipMap {
     }
 
     // Computes levels 1 and up, once; thread-safe. Call before any filter that
-    // reads them starts its threads.
+    // reads them starts its threads. Stops with Interrupted between rows where
+    // the work must stop; the next call starts again.
     void build_pyramid() const;
     bool pyramid_built() const { return pyramid_built_.load(); }
     Wrap wrap_u() const { return wrap_u_; }
@@ -116,7 +160,8 @@ class MipMap {
         return lv.at(i, j);
     }
 
-    // Built on first use (it costs 8 bytes per texel and channel), thread-safe.
+    // Built on first use, thread-safe; a build stopped by Interrupted is
+    // started again by the next call.
     const RowPrefix& row_prefix() const;
 
   private:
@@ -124,9 +169,13 @@ class MipMap {
     int channels_;
     Wrap wrap_u_, wrap_v_;
     double uv_limit_;
-    mutable std::once_flag pyramid_once_, prefix_once_;
+    // Mutexes, not std::once_flag: a build may stop with Interrupted, and a
+    // call_once left by an exception hangs the next call on some libstdc++
+    // targets (GCC bug 66146).
+    mutable std::mutex pyramid_mutex_, prefix_mutex_;
     mutable std::atomic<bool> pyramid_built_{false};
     mutable std::unique_ptr<RowPrefix> prefix_;
+    mutable std::atomic<const RowPrefix*> prefix_ready_{nullptr};
 };
 
 }  // namespace ffmip

@@ -8,8 +8,10 @@
 // The cost follows the quad's perimeter in texels, not its area.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "coverage.h"
+#include "parallel.h"
 #include "sampling.h"
 
 namespace ffmip {
@@ -17,22 +19,23 @@ namespace ffmip {
 namespace {
 
 // Running sum R_j(i) of row j for any column i (wrapped row j), per channel
-// (C of them, rp.channels): whole periods under repeat, the edge texel
+// (C of them, the texture's): whole periods under repeat, the edge texel
 // continued under clamp, nothing beyond the texture under black, and under
 // mirror whole periods of 2 W texels, whose second half runs the row
 // backwards: R(W + k) = total + (total - R(W - k)) for k in [0, W].
 template <int C>
 void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) {
-    const int W = rp.width;
+    const int W = rp.width();
     if (i >= 0 && i <= W) {
-        std::copy_n(rp.at(i, j), C, out);
+        rp.sum<C>(i, j, out);
         return;
     }
-    const double* total = rp.at(W, j);
+    const double* total = rp.total(j);
+    double part[C];
     switch (mip.wrap_u()) {
         case Wrap::Repeat: {
             const int q = static_cast<int>(std::floor(static_cast<double>(i) / W));
-            const double* part = rp.at(i - q * W, j);
+            rp.sum<C>(i - q * W, j, part);
             for (int c = 0; c < C; ++c) out[c] = q * total[c] + part[c];
             return;
         }
@@ -48,11 +51,11 @@ void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) 
             const int q = static_cast<int>(std::floor(static_cast<double>(i) / (2 * W)));
             const int r = i - q * 2 * W;  // in [0, 2 W)
             if (r <= W) {
-                const double* part = rp.at(r, j);
+                rp.sum<C>(r, j, part);
                 for (int c = 0; c < C; ++c) out[c] = 2 * q * total[c] + part[c];
             } else {
-                const double* back = rp.at(2 * W - r, j);
-                for (int c = 0; c < C; ++c) out[c] = (2 * q + 2) * total[c] - back[c];
+                rp.sum<C>(2 * W - r, j, part);
+                for (int c = 0; c < C; ++c) out[c] = (2 * q + 2) * total[c] - part[c];
             }
             return;
         }
@@ -98,7 +101,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     if (region.empty(box.extent())) return edge_mean(mip, 0, q);
 
     const RowPrefix& rp = mip.row_prefix();
-    const int H = rp.height;
+    const int H = rp.height();
     // Running sums are taken relative to the column left of the quad: a per-row
     // constant integrates to zero around a closed loop, and this keeps the
     // terms small where the quad is far from column 0.
@@ -122,10 +125,15 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     for (int c = 0; c < 4; ++c) anchor_d[c] = anchor.v[c];
     // Columns i_ref and i inside the texture, as they mostly are (under repeat
     // the batch shifts a footprint by whole periods to the first one), read
-    // their running sums and texel in place, without the wrap rules.
+    // their texel in place, without the wrap rules, and, where every column's
+    // running sums are kept, those too.
     const Level& l0 = mip.level(0);
-    const int W = rp.width;
-    const bool ref_inside = i_ref >= 0 && i_ref <= W;
+    const int W = rp.width();
+    const bool ref_in_place = rp.stride() == 1 && i_ref >= 0 && i_ref <= W;
+    // Pieces walked: the cost, which follows the perimeter in texels (up to
+    // about 2^31 within uv_limit), so it is counted in 64 bits and the walk
+    // asks every 2^16 pieces whether to stop.
+    int64_t pieces = 0;
     auto read_texel = [&](int i, int row) {
         const Color4 t = i >= 0 && i < W ? l0.at(i, row) : mip.texel(0, i, row);
         for (int c = 0; c < C; ++c) t_minus_a[c] = double(t.v[c]) - anchor_d[c];
@@ -137,7 +145,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
         for (int k = 0; k < n; ++k)
             walk_segment(v[k], v[(k + 1) % n], [&](int i, int j, Vec2 a, Vec2 b) {
                 const double dy = (b.y - a.y) * sign;
-                ++r.texels;
+                if ((++pieces & 0xffff) == 0) check_interrupt();
                 if (dy == 0) return;
                 const double fx = 0.5 * (a.x + b.x) - i;
                 int row = j;
@@ -151,7 +159,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
                     read_texel(i, row);
                 } else if (row != cur_row || i != cur_i) {
                     const double *at_i = sum, *at_ref = base;
-                    if (ref_inside && i >= 0 && i <= W) {
+                    if (ref_in_place && i >= 0 && i <= W) {
                         at_i = rp.at(i, row), at_ref = rp.at(i_ref, row);
                     } else {
                         row_sum<C>(mip, rp, i, row, sum);
@@ -165,6 +173,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
             });
     }
     for (int c = 0; c < C; ++c) r.color.v[c] = static_cast<float>(anchor.v[c] + integral[c] / region.area);
+    r.texels = static_cast<int32_t>(std::min<int64_t>(pieces, INT32_MAX));
     return r;
 }
 
