@@ -1,9 +1,22 @@
 // Elliptical weighted average (Greene & Heckbert 1986) with Gaussian weights,
 // after pbrt-v4's MIPMap::EWA: the ellipse spanned by the derivative vectors,
 // its anisotropy capped, filtered in the two levels around its minor axis.
+//
+// Bounded work. pbrt's level choice leaves the shorter axis 1 to 2 texels
+// long at the finer level of a square power-of-two pyramid, and the longer at
+// most max_anisotropy times that. Where that does not hold at a level (the
+// pyramid's top reached by a footprint larger than the texture, an odd size,
+// an axis already one texel wide) the ellipse is shrunk about its centre, in
+// the level's texels, until it does with kMaxShortAxis for 2: the shorter
+// vector at most kMaxShortAxis texels, the longer at most max_anisotropy times
+// kMaxShortAxis. Each level then weighs fewer than 78 max_anisotropy texels
+// (ewa_level's comment derives it), a pixel fewer than 155 max_anisotropy;
+// the loop visits at most two texels a row beyond those.
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include "sampling.h"
 
@@ -13,8 +26,13 @@ namespace {
 
 constexpr int kLutSize = 128;
 constexpr double kAlpha = 2.0;  // Gaussian falloff, as pbrt
+// The longest the shorter derivative vector may be at the level it is
+// filtered in, in that level's texels: twice pbrt's 2, which an odd size (up to
+// twice as many texels a level as a power of two's) reaches without a shrink.
+constexpr double kMaxShortAxis = 4.0;
 
-// exp(-alpha r^2) - exp(-alpha) at r^2 = k / kLutSize: zero at the ellipse's rim.
+// exp(-alpha r^2) - exp(-alpha) at r^2 = k / kLutSize: zero at the ellipse's
+// rim, positive inside (the last entry is exp(-alpha 127/128) - exp(-alpha)).
 const std::array<float, kLutSize>& gaussian_lut() {
     static const std::array<float, kLutSize> lut = [] {
         std::array<float, kLutSize> t{};
@@ -25,38 +43,64 @@ const std::array<float, kLutSize>& gaussian_lut() {
     return lut;
 }
 
-Color4 ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2 d1, int32_t& texels) {
+// The Gaussian-weighted mean of level l over the ellipse of d0, d1 (UV) at uv,
+// in double; adds the texels it weighs to texels.
+//
+// In the level's texels, with a = d0, b = d1 there, the ellipse is
+// {x : x^T M^-1 x < 1}, M = a a^T + b b^T + I (the identity keeps it a texel
+// wide). After the shrink |a|, |b| <= 4 m and min(|a|, |b|) <= 4, m the
+// anisotropy cap, so: its area pi sqrt(det M) <= pi sqrt((1 + |a|^2)(1 + |b|^2))
+// <= 17 pi m; its half-extents sqrt(M_xx), sqrt(M_yy) <= sqrt(|a|^2 + |b|^2 + 1)
+// <= sqrt(33) m. A row holds at most its chord + 1 texels, the chords sum to
+// at most the area plus the longest, and there are at most 2 sqrt(M_yy) + 1
+// rows: at most 17 pi m + 4 sqrt(33) m + 1 < 78 m texels (m >= 1).
+std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2 d1, double max_anisotropy,
+                                int64_t& texels) {
+    const Level& lv = mip.level(l);
     const Vec2 s = texel_scale(mip, l);
     const double cx = uv.x * s.x - 0.5, cy = uv.y * s.y - 0.5;
-    d0 = {d0.x * s.x, d0.y * s.y};
-    d1 = {d1.x * s.x, d1.y * s.y};
-    // Ellipse coefficients; the +1 keeps at least a texel's width.
-    double A = d0.y * d0.y + d1.y * d1.y + 1;
-    double B = -2 * (d0.x * d0.y + d1.x * d1.y);
-    double C = d0.x * d0.x + d1.x * d1.x + 1;
-    const double inv_f = 1 / (A * C - B * B * 0.25);
-    A *= inv_f, B *= inv_f, C *= inv_f;
-    const double det = -B * B + 4 * A * C, inv_det = 1 / det;
-    const double u_half = 2 * inv_det * std::sqrt(std::max(0.0, det * C));
-    const double v_half = 2 * inv_det * std::sqrt(std::max(0.0, det * A));
-    const int s0 = static_cast<int>(std::ceil(cx - u_half)), s1 = static_cast<int>(std::floor(cx + u_half));
-    const int t0 = static_cast<int>(std::ceil(cy - v_half)), t1 = static_cast<int>(std::floor(cy + v_half));
+    Vec2 a{d0.x * s.x, d0.y * s.y}, b{d1.x * s.x, d1.y * s.y};
+    const double la = length(a), lb = length(b);
+    const double shrink =
+        std::min({1.0, kMaxShortAxis / std::min(la, lb), kMaxShortAxis * max_anisotropy / std::max(la, lb)});
+    a = a * shrink, b = b * shrink;
+    // M's entries, and det M as a sum of squares (no cancellation, >= 1).
+    const double P = a.x * a.x + b.x * b.x + 1, S = a.y * a.y + b.y * b.y + 1, R = a.x * a.y + b.x * b.y;
+    const double F = 1 + dot(a, a) + dot(b, b) + cross(a, b) * cross(a, b);
+    // r^2 = x^T M^-1 x = (S ss^2 - 2 R ss tt + P tt^2) / F.
+    const double A = S / F, B = -2 * R / F, C = P / F;
+    const double v_half = std::sqrt(S);
 
     const auto& lut = gaussian_lut();
-    const int ci = static_cast<int>(std::lround(cx)), cj = static_cast<int>(std::lround(cy));
-    WeightedMean mean(mip.texel(l, ci, cj));
-    for (int it = t0; it <= t1; ++it) {
+    std::array<double, 4> sum{0, 0, 0, 0};
+    double weight = 0;
+    for (int it = static_cast<int>(std::ceil(cy - v_half)), t1 = static_cast<int>(std::floor(cy + v_half)); it <= t1;
+         ++it) {
         const double tt = it - cy;
-        for (int is = s0; is <= s1; ++is) {
+        // The row's chord: r^2 < 1 for ss within sqrt(F (S - tt^2)) / S of R tt / S.
+        // One texel more on each side absorbs the rounding; r^2 decides.
+        const double mid = R * tt / S, half = std::sqrt(F * std::max(0.0, S - tt * tt)) / S;
+        int row = it;
+        const bool row_in = wrap_index(row, lv.height, mip.wrap_v());
+        for (int is = static_cast<int>(std::floor(cx + mid - half)), s1 = static_cast<int>(std::ceil(cx + mid + half));
+             is <= s1; ++is) {
             const double ss = is - cx;
             const double r2 = A * ss * ss + B * ss * tt + C * tt * tt;
-            if (r2 >= 1) continue;
+            if (!(r2 < 1)) continue;
             ++texels;
-            mean.add(mip.texel(l, is, it), lut[std::min(static_cast<int>(r2 * kLutSize), kLutSize - 1)]);
+            const double w = lut[std::clamp(static_cast<int>(r2 * kLutSize), 0, kLutSize - 1)];
+            weight += w;
+            int col = is;
+            if (!row_in || !wrap_index(col, lv.width, mip.wrap_u())) continue;  // black: zero
+            const Color4& t = lv.at(col, row);
+            for (int c = 0; c < 4; ++c) sum[c] += w * t.v[c];
         }
     }
-    if (mean.weight() > 0) return mean.mean();
-    return bilinear_at(mip, l, uv, texels);
+    // The unit disc lies inside the ellipse (M >= I), and a disc of radius 1
+    // holds a texel centre, whose weight is positive.
+    FFMIP_DCHECK(weight > 0);
+    for (double& c : sum) c /= weight;
+    return sum;
 }
 
 }  // namespace
@@ -79,7 +123,7 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
         minor = Vec2{-major.y, major.x} * (1.0 / max_anisotropy);
         minor_len = len0(minor);
     }
-    const Vec2 center = fp.center();
+    Vec2 center = fp.center();
     Sample r;
     r.path = FilterPath::EWA;
     if (!(minor_len > 0)) {  // a point
@@ -87,13 +131,25 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
         r.path = FilterPath::Bilinear;
         return r;
     }
+    // A footprint many periods wide has its centre periods away from the
+    // corners make_footprint shifted: whole periods off it (the same texels
+    // through the wrap), so the ellipse's texels mostly lie inside the level.
+    center = period_reduced(mip, center);
     const double lambda = std::clamp(std::log2(minor_len), 0.0, static_cast<double>(mip.levels() - 1));
     const int l = static_cast<int>(std::floor(lambda));
-    const float f = static_cast<float>(lambda - l);
+    const double f = static_cast<float>(lambda - l);
     r.level = static_cast<float>(lambda);
-    const Color4 fine = ewa_level(mip, l, center, major, minor, r.texels);
-    r.color = (f == 0.f || l + 1 >= mip.levels()) ? fine
-                                                  : lerp(fine, ewa_level(mip, l + 1, center, major, minor, r.texels), f);
+    int64_t texels = 0;
+    const std::array<double, 4> fine = ewa_level(mip, l, center, major, minor, max_anisotropy, texels);
+    std::array<double, 4> color = fine;
+    if (f != 0 && l + 1 < mip.levels()) {
+        const std::array<double, 4> coarse = ewa_level(mip, l + 1, center, major, minor, max_anisotropy, texels);
+        for (int c = 0; c < 4; ++c) color[c] = fine[c] + (coarse[c] - fine[c]) * f;
+    }
+    // In double until here, so the float colour lies within the weighed
+    // texels' range (rounding to float is monotone, and their bounds are floats).
+    for (int c = 0; c < 4; ++c) r.color.v[c] = static_cast<float>(color[c]);
+    r.texels = static_cast<int32_t>(std::min<int64_t>(texels, std::numeric_limits<int32_t>::max()));
     return r;
 }
 

@@ -59,7 +59,7 @@ inline bool all_within(const double* c, double limit) {
 #endif
 }
 
-// The whole periods (in UV) to take off an axis whose lowest corner is at lo:
+// The whole periods (in UV) to take off an axis whose lowest point is at lo:
 // 1 a period under Repeat, 2 under Mirror (a texture and its mirror image),
 // none under the other wraps. Exact: floor, halving and doubling round nothing.
 inline double period_shift(double lo, Wrap wrap) {
@@ -70,6 +70,14 @@ inline double period_shift(double lo, Wrap wrap) {
         case Wrap::Black: break;
     }
     return 0.0;
+}
+
+// p less whole periods on each axis that repeats (repeat, mirror), into
+// [0, 1) ([0, 2) under mirror) but for rounding: the same point to a filter
+// that reads through the wrap. A large footprint's centre lies periods away
+// from its lowest corner, where make_footprint's shift leaves it.
+inline Vec2 period_reduced(const MipMap& mip, Vec2 p) {
+    return {p.x - period_shift(p.x, mip.wrap_u()), p.y - period_shift(p.y, mip.wrap_v())};
 }
 
 // Fills fp from 8 doubles (4 corners, u then v); false where a corner is not

@@ -535,40 +535,39 @@ def footprint_assembly(levels, q, max_probes=16, wrap_u="repeat", wrap_v="repeat
 _EWA_LUT = [float(np.float32(math.exp(-2.0 * k / 128) - math.exp(-2.0))) for k in range(128)]
 
 
-def _ewa_level(level, uv, d0, d1, wrap_u, wrap_v):
+def _ewa_level(level, uv, d0, d1, max_anisotropy, wrap_u, wrap_v):
+    """Weighted mean over the ellipse, shrunk in the level's texels until the
+    shorter vector is at most 4 texels and the longer at most 4 max_anisotropy."""
     h, w = level.shape[:2]
     cx, cy = uv[0] * w - 0.5, uv[1] * h - 0.5
-    d0 = (d0[0] * w, d0[1] * h)
-    d1 = (d1[0] * w, d1[1] * h)
-    A = d0[1] * d0[1] + d1[1] * d1[1] + 1
-    B = -2 * (d0[0] * d0[1] + d1[0] * d1[1])
-    C = d0[0] * d0[0] + d1[0] * d1[0] + 1
-    inv_f = 1 / (A * C - B * B * 0.25)
-    A, B, C = A * inv_f, B * inv_f, C * inv_f
-    det = -B * B + 4 * A * C
-    inv_det = 1 / det
-    u_half = 2 * inv_det * math.sqrt(max(0.0, det * C))
-    v_half = 2 * inv_det * math.sqrt(max(0.0, det * A))
+    a = np.array([d0[0] * w, d0[1] * h])
+    b = np.array([d1[0] * w, d1[1] * h])
+    la, lb = math.hypot(*a), math.hypot(*b)
+    k = min(1.0, 4.0 / min(la, lb) if min(la, lb) > 0 else math.inf,
+            4.0 * max_anisotropy / max(la, lb) if max(la, lb) > 0 else math.inf)
+    a, b = a * k, b * k
+    M = np.outer(a, a) + np.outer(b, b) + np.eye(2)
+    Q = np.linalg.inv(M)
+    u_half, v_half = math.sqrt(M[0, 0]), math.sqrt(M[1, 1])
     acc, wsum = 0.0, 0.0
     for it in range(math.ceil(cy - v_half), floor(cy + v_half) + 1):
         tt = it - cy
         for is_ in range(math.ceil(cx - u_half), floor(cx + u_half) + 1):
             ss = is_ - cx
-            r2 = A * ss * ss + B * ss * tt + C * tt * tt
+            r2 = Q[0, 0] * ss * ss + 2 * Q[0, 1] * ss * tt + Q[1, 1] * tt * tt
             if r2 >= 1:
                 continue
             wgt = _EWA_LUT[min(int(r2 * 128), 127)]
             acc = acc + wgt * texel(level, is_, it, wrap_u, wrap_v)
             wsum += wgt
-    if wsum > 0:
-        return acc / wsum
-    return bilinear(level, uv, wrap_u, wrap_v)
+    return acc / wsum
 
 
 def ewa(levels, q, max_anisotropy=16.0, wrap_u="repeat", wrap_v="repeat"):
     """(colour, lambda): Gaussian EWA over the ellipse of the derivative
     vectors, anisotropy capped by widening the minor axis, in the two levels
-    around log2 of the minor axis (level-0 texels)."""
+    around log2 of the minor axis (level-0 texels), the centre less whole
+    periods on repeat axes."""
     h0, w0 = levels[0].shape[:2]
     major, minor = derivatives(q)
     len0 = lambda d: math.hypot(d[0] * w0, d[1] * h0)  # noqa: E731
@@ -585,13 +584,14 @@ def ewa(levels, q, max_anisotropy=16.0, wrap_u="repeat", wrap_v="repeat"):
     c = footprint_center(q)
     if not minor_len > 0:
         return bilinear(levels[0], c, wrap_u, wrap_v), 0.0
+    c = c - [floor(c[0]) if wrap_u == "repeat" else 0, floor(c[1]) if wrap_v == "repeat" else 0]
     lam = min(max(math.log2(minor_len), 0.0), len(levels) - 1)
     l = floor(lam)
     f = float(np.float32(lam - l))
-    fine = _ewa_level(levels[l], c, major, minor, wrap_u, wrap_v)
+    fine = _ewa_level(levels[l], c, major, minor, max_anisotropy, wrap_u, wrap_v)
     if f == 0 or l + 1 >= len(levels):
         return fine, lam
-    return fine * (1 - f) + _ewa_level(levels[l + 1], c, major, minor, wrap_u, wrap_v) * f, lam
+    return fine * (1 - f) + _ewa_level(levels[l + 1], c, major, minor, max_anisotropy, wrap_u, wrap_v) * f, lam
 
 
 # ---- Zero-area footprints (reference.cpp's edge_mean) -----------------------------------
