@@ -1,5 +1,6 @@
 // One pixel's footprint, prepared once for every filter: corners shifted by
-// whole periods on repeat axes; its centre and derivative vectors on demand.
+// whole periods on repeat and mirror axes and put in a canonical labelling;
+// its centre and derivative vectors on demand.
 #pragma once
 
 #include <algorithm>
@@ -12,7 +13,10 @@
 namespace ffmip {
 
 struct Footprint {
-    Quad uv;  // UV corners, shifted by whole periods on repeat axes
+    // UV corners, shifted by whole periods on repeat and mirror axes, in
+    // vec2.h's canonical labelling: every labelling of the same four corners
+    // gives the same bits here, so no filter's result depends on the labels.
+    Quad uv;
 
     // Derivative vectors in UV per pixel (paper eq 6): the mean of each pair of
     // opposite edges. Swapped or negated by a change of starting corner or
@@ -85,18 +89,22 @@ inline Vec2 period_reduced(const MipMap& mip, Vec2 p) {
 // indices would come close to overflowing int.
 inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& fp) {
     if (!all_within(corners, mip.uv_limit())) return false;
-    for (int k = 0; k < 4; ++k) fp.uv.p[k] = {corners[2 * k], corners[2 * k + 1]};
+    Quad q;
+    for (int k = 0; k < 4; ++k) q.p[k] = {corners[2 * k], corners[2 * k + 1]};
 
     // Shift by whole periods so the corners sit near [0, 1] ([0, 2] under
     // mirror): the filters then work close to the origin, where float texel
     // coordinates are exact enough.
     // The lowest corner decides: a minimum is exact, so the shift is the same
     // for any starting corner.
-    const Vec2* p = fp.uv.p;
-    const double lo_u = std::min(std::min(p[0].x, p[1].x), std::min(p[2].x, p[3].x));
-    const double lo_v = std::min(std::min(p[0].y, p[1].y), std::min(p[2].y, p[3].y));
-    const double su = period_shift(lo_u, mip.wrap_u()), sv = period_shift(lo_v, mip.wrap_v());
-    for (Vec2& c : fp.uv.p) c = {c.x - su, c.y - sv};
+    const Box box = q.bounds();
+    const double su = period_shift(box.lo_x, mip.wrap_u()), sv = period_shift(box.lo_y, mip.wrap_v());
+    // + 0.0 turns -0 into +0: lex_less holds -0 and +0 equal, and the
+    // labelling chosen between such corners must not carry the sign on.
+    for (Vec2& c : q.p) c = {(c.x - su) + 0.0, (c.y - sv) + 0.0};
+    // The labelling last, on the shifted corners, which are the same for any
+    // input labelling (the shift is the same).
+    fp.uv = canonical(q);
     return true;
 }
 
