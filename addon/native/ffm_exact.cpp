@@ -53,9 +53,10 @@ Sample FFMFilter::exact(const Footprint& fp) {
     Plan p;
     if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
     const int level = p.level;
-    // Canonical labels: the coverage sums then run in one order for every
-    // labelling, so the result is bit-identical whatever the starting corner.
-    const Quad q = at_level(canonical(q0), level);
+    // fp.uv is in canonical labels (make_footprint): the coverage sums run
+    // in one order for every labelling, so the result is bit-identical
+    // whatever the starting corner.
+    const Quad q = at_level(q0, level);
     const QuadRegion region = quad_region(q);
     const Box box = q.bounds();
     if (region.empty(box.extent())) return edge_mean(mip_, level, q);
