@@ -3,15 +3,15 @@
 // its anisotropy capped, filtered in the two levels around its minor axis.
 //
 // Bounded work. pbrt's level choice leaves the shorter axis 1 to 2 texels
-// long at the finer level of a square power-of-two pyramid, and the longer at
-// most max_anisotropy times that. Where that does not hold at a level (the
-// pyramid's top reached by a footprint larger than the texture, an odd size,
+// long at the finer level of a square power-of-two pyramid (up to 4 on odd
+// sizes), and the longer at most max_anisotropy times that. Where a level
+// still holds more (its top, reached by a footprint larger than the texture;
 // an axis already one texel wide) the ellipse is shrunk about its centre, in
-// the level's texels, until it does with kMaxShortAxis for 2: the shorter
-// vector at most kMaxShortAxis texels, the longer at most max_anisotropy times
-// kMaxShortAxis. Each level then weighs fewer than 78 max_anisotropy texels
-// (ewa_level's comment derives it), a pixel fewer than 155 max_anisotropy;
-// the loop visits at most two texels a row beyond those.
+// the level's texels, until the shorter vector is at most kMaxShortAxis
+// texels long and the longer at most max_anisotropy times kMaxShortAxis.
+// Each level then weighs fewer than 78 max_anisotropy texels (ewa_level's
+// comment derives it), a pixel fewer than 155 max_anisotropy; the loop
+// visits at most two texels a row beyond those.
 #include <algorithm>
 #include <array>
 #include <cmath>
