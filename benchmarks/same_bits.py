@@ -13,6 +13,12 @@ moved and scaled so that they cross the texture's edges and wrap seams.
 
 `compare` prints how many arrays differ, by configuration, and exits with 1
 where any does. Colours, levels, texel counts and paths are all compared.
+
+Expected differences against a build before issue 19's EWA and labelling
+changes (docs/decisions.md, "Hostile input"): ewa's colours (its sums went
+to double), and, from the canonical corner labelling, which changes the
+float rounding of centres and sample points, supersample, footprint_assembly,
+reference and ffm_adaptive (its two-window levels); all by rounding only.
 """
 
 from __future__ import annotations
