@@ -1,16 +1,19 @@
 """The fuzz: random textures, footprints and options through every mode.
 
 Textures 1x1 to 64x64 with 1 to 4 channels, values from tiny (1e-30, float32
-subnormals) to huge (ffmip.TEXEL_LIMIT, 1e30), under every wrap per axis; footprints ordinary,
-degenerate (points, segments, coincident corners), needles, huge (10^3 UV),
-far from the origin (10^6 UV), beyond the core's coordinate limit, and with
-NaN or infinite corners; every mode with random valid options. Properties:
+subnormals) to huge (ffmip.TEXEL_LIMIT, 1e30), under every wrap per axis;
+footprints ordinary, degenerate (points, segments, coincident corners),
+needles, huge (10^4 UV; 10^3 for the reference, whose cost follows the
+perimeter), far from the origin (10^6 UV), beyond the core's coordinate
+limit, and with NaN or infinite corners; every mode with random valid
+options. Properties:
 
 - no crash; a corner that is not finite or beyond the limit gives path
   INVALID and colour 0, every other footprint a finite colour;
 - every colour lies within [min, max] of the texture's texels per channel (0
   included where an axis wraps black), to a few float32 rounding steps;
-- texel counts are >= 0 and levels lie in [0, levels - 1].
+- texel counts are >= 0, within the documented bound where a mode has
+  one (ewa: 155 ewa_max_anisotropy), and levels lie in [0, levels - 1].
 
 FFMIP_FUZZ_EXAMPLES sets the number of examples (default 200, the normal
 run); ``./run fuzz`` runs 20,000.
@@ -73,8 +76,9 @@ def textures(draw):
 
 
 @st.composite
-def footprints(draw, w, h):
-    """(n, 4, 2) float64 UV quads of mixed kinds for a w x h texture."""
+def footprints(draw, w, h, vast=True):
+    """(n, 4, 2) float64 UV quads of mixed kinds for a w x h texture; huge
+    ones up to 10^4 UV where ``vast``, 10^3 otherwise."""
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     n = draw(st.integers(1, 24))
     texel = np.array([1.0 / w, 1.0 / h])
@@ -97,7 +101,7 @@ def footprints(draw, w, h):
             e = np.array([-d[1], d[0]]) * 10.0 ** rng.uniform(-12, -2)
             q = centre + np.array([-d - e, d - e, d + e, -d + e])
         elif kind == "huge":
-            q = centre + rng.normal(0, 1, (4, 2)) * 10.0 ** rng.uniform(1, 3)
+            q = centre + rng.normal(0, 1, (4, 2)) * 10.0 ** rng.uniform(1, 4 if vast else 3)
         else:
             q = centre + rng.normal(0, 1, (4, 2)) * texel * 1e-9
         quads.append(q)
@@ -134,6 +138,18 @@ options = st.fixed_dictionaries({
 })
 
 
+def texel_bound(opts) -> float:
+    """The most texels a pixel reads in a mode with a fixed bound (inf elsewhere)."""
+    return {
+        "nearest": 1,
+        "bilinear": 4,
+        "trilinear": 8,  # bilinear in two levels
+        "footprint_assembly": 8 * opts["fa_max_probes"],
+        "ewa": 155 * opts["ewa_max_anisotropy"],  # ewa.cpp's bound
+        "supersample": 4 * opts["supersample"] ** 2,
+    }.get(opts["mode"], np.inf)
+
+
 def _within(q: np.ndarray, mip: ffmip.MipMap, fraction: float) -> np.ndarray:
     """Footprints whose corners are finite and within ``fraction`` of the core's
     limit, 2^28 level-0 texels from the origin (mipmap.h's uv_limit)."""
@@ -148,7 +164,8 @@ def test_every_mode_stays_finite_and_within_the_texels_range(texture, data, opts
     texels, wrap_u, wrap_v = texture
     h, w, c = texels.shape
     mip = ffmip.MipMap(texels, wrap_u=wrap_u, wrap_v=wrap_v)
-    q = data.draw(footprints(w, h))
+    # The exact box mean walks the perimeter: 10^4 UV is millions of texels.
+    q = data.draw(footprints(w, h, vast=opts["mode"] != "reference"))
     r = ffmip.filter(mip, q, **opts)
 
     # The core's limit may sit a rounding step either side of this one.
@@ -156,7 +173,7 @@ def test_every_mode_stays_finite_and_within_the_texels_range(texture, data, opts
     assert (r.path[_within(q, mip, 0.99)] != INVALID).all(), r.path
     assert not (r.colors[r.path == INVALID] != 0).any()
     assert np.isfinite(r.colors).all(), r.colors
-    assert (r.texels >= 0).all(), r.texels
+    assert ((r.texels >= 0) & (r.texels <= texel_bound(opts))).all(), r.texels
     assert ((r.level >= 0) & (r.level <= mip.levels - 1)).all(), r.level
 
     lo = texels.min(axis=(0, 1)).astype(np.float64)

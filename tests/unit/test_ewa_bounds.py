@@ -39,6 +39,19 @@ def test_a_footprint_1000_uv_wide_weighs_a_bounded_number_of_texels(wrap):
     assert 0 < r.texels[0] < TEXELS_PER_ANISOTROPY * 16, r.texels
 
 
+def test_a_tiled_plane_to_the_horizon_is_bounded_in_every_pixel():
+    """Issue 19: a ground plane tiled 100 times a unit, seen to the horizon
+    at 160 x 120 pixels, ran for minutes; every pixel is within the bound now."""
+    from ffmip import synthetic
+
+    tex = random_texture(8, 8, 3, seed=6)
+    quads, mask = synthetic.plane_view(160, 120, pitch_deg=5.0, tile=0.01, max_distance=1e5)
+    q = quads[mask]
+    r = ffmip.filter(ffmip.MipMap(tex), q, mode="ewa")
+    assert len(q) > 10_000 and (r.texels > 0).all() and r.texels.max() < TEXELS_PER_ANISOTROPY * 16, r.texels.max()
+    assert (r.colors >= tex.min((0, 1))).all() and (r.colors <= tex.max((0, 1))).all()
+
+
 def test_repeat_texture_far_beyond_its_size_gives_its_mean():
     """Under repeat every texel of the top level is the texture's mean, so the
     shrunk ellipse there gives exactly that mean."""
