@@ -1,5 +1,6 @@
 // One pixel's footprint, prepared once for every filter: corners shifted by
-// whole periods on repeat axes; its centre and derivative vectors on demand.
+// whole periods on repeat and mirror axes and put in a canonical labelling;
+// its centre and derivative vectors on demand.
 #pragma once
 
 #include <algorithm>
@@ -12,7 +13,10 @@
 namespace ffmip {
 
 struct Footprint {
-    Quad uv;  // UV corners, shifted by whole periods on repeat axes
+    // UV corners, shifted by whole periods on repeat and mirror axes, in
+    // vec2.h's canonical labelling: every labelling of the same four corners
+    // gives the same bits here, so no filter's result depends on the labels.
+    Quad uv;
 
     // Derivative vectors in UV per pixel (paper eq 6): the mean of each pair of
     // opposite edges. Swapped or negated by a change of starting corner or
@@ -59,7 +63,7 @@ inline bool all_within(const double* c, double limit) {
 #endif
 }
 
-// The whole periods (in UV) to take off an axis whose lowest corner is at lo:
+// The whole periods (in UV) to take off an axis whose lowest point is at lo:
 // 1 a period under Repeat, 2 under Mirror (a texture and its mirror image),
 // none under the other wraps. Exact: floor, halving and doubling round nothing.
 inline double period_shift(double lo, Wrap wrap) {
@@ -72,23 +76,35 @@ inline double period_shift(double lo, Wrap wrap) {
     return 0.0;
 }
 
+// p less whole periods on each axis that repeats (repeat, mirror), into
+// [0, 1) ([0, 2) under mirror) but for rounding: the same point to a filter
+// that reads through the wrap. A large footprint's centre lies periods away
+// from its lowest corner, where make_footprint's shift leaves it.
+inline Vec2 period_reduced(const MipMap& mip, Vec2 p) {
+    return {p.x - period_shift(p.x, mip.wrap_u()), p.y - period_shift(p.y, mip.wrap_v())};
+}
+
 // Fills fp from 8 doubles (4 corners, u then v); false where a corner is not
 // finite or lies beyond 2^28 level-0 texels from the origin, where texel
 // indices would come close to overflowing int.
 inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& fp) {
     if (!all_within(corners, mip.uv_limit())) return false;
-    for (int k = 0; k < 4; ++k) fp.uv.p[k] = {corners[2 * k], corners[2 * k + 1]};
+    Quad q;
+    for (int k = 0; k < 4; ++k) q.p[k] = {corners[2 * k], corners[2 * k + 1]};
 
     // Shift by whole periods so the corners sit near [0, 1] ([0, 2] under
     // mirror): the filters then work close to the origin, where float texel
     // coordinates are exact enough.
     // The lowest corner decides: a minimum is exact, so the shift is the same
     // for any starting corner.
-    const Vec2* p = fp.uv.p;
-    const double lo_u = std::min(std::min(p[0].x, p[1].x), std::min(p[2].x, p[3].x));
-    const double lo_v = std::min(std::min(p[0].y, p[1].y), std::min(p[2].y, p[3].y));
-    const double su = period_shift(lo_u, mip.wrap_u()), sv = period_shift(lo_v, mip.wrap_v());
-    for (Vec2& c : fp.uv.p) c = {c.x - su, c.y - sv};
+    const Box box = q.bounds();
+    const double su = period_shift(box.lo_x, mip.wrap_u()), sv = period_shift(box.lo_y, mip.wrap_v());
+    // + 0.0 turns -0 into +0: lex_less holds -0 and +0 equal, and the
+    // labelling chosen between such corners must not carry the sign on.
+    for (Vec2& c : q.p) c = {(c.x - su) + 0.0, (c.y - sv) + 0.0};
+    // The labelling last, on the shifted corners, which are the same for any
+    // input labelling (the shift is the same).
+    fp.uv = canonical(q);
     return true;
 }
 
