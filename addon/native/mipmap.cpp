@@ -98,7 +98,7 @@ MipMap::MipMap(const float* texels, int height, int width, int channels, Wrap wr
 
 void MipMap::build_pyramid() const {
     if (pyramid_built_.load(std::memory_order_acquire)) return;
-    std::lock_guard<std::mutex> lock(pyramid_mutex_);
+    std::lock_guard<BuildLock> lock(pyramid_lock_);
     if (pyramid_built_.load(std::memory_order_relaxed)) return;
     for (size_t l = 1; l < levels_.size(); ++l) reduce_level(levels_[l - 1], levels_[l]);
     pyramid_built_.store(true, std::memory_order_release);
@@ -125,7 +125,7 @@ RowPrefix::RowPrefix(const Level& level0, int channels) : level0_(level0), chann
 
 const RowPrefix& MipMap::row_prefix() const {
     if (const RowPrefix* p = prefix_ready_.load(std::memory_order_acquire)) return *p;
-    std::lock_guard<std::mutex> lock(prefix_mutex_);
+    std::lock_guard<BuildLock> lock(prefix_lock_);
     if (!prefix_) {
         prefix_ = std::make_unique<RowPrefix>(levels_[0], channels_);
         prefix_ready_.store(prefix_.get(), std::memory_order_release);

@@ -19,6 +19,7 @@
 #include <mutex>
 #include <vector>
 
+#include "build_lock.h"
 #include "check.h"
 #include "color.h"
 #include "huge_pages.h"
@@ -169,10 +170,11 @@ class MipMap {
     int channels_;
     Wrap wrap_u_, wrap_v_;
     double uv_limit_;
-    // Mutexes, not std::once_flag: a build may stop with Interrupted, and a
+    // Locks, not std::once_flag: a build may stop with Interrupted, and a
     // call_once left by an exception hangs the next call on some libstdc++
-    // targets (GCC bug 66146).
-    mutable std::mutex pyramid_mutex_, prefix_mutex_;
+    // targets (GCC bug 66146); BuildLock, not std::mutex: a child process
+    // forked during a build must be able to build again.
+    mutable BuildLock pyramid_lock_, prefix_lock_;
     mutable std::atomic<bool> pyramid_built_{false};
     mutable std::unique_ptr<RowPrefix> prefix_;
     mutable std::atomic<const RowPrefix*> prefix_ready_{nullptr};

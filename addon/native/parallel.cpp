@@ -2,6 +2,7 @@
 // the next batch for a while after each one, then sleep.
 #include "parallel.h"
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <system_error>
@@ -26,7 +27,16 @@ namespace {
 // The scope whose work the thread does (InterruptScope, AdoptInterruptScope).
 thread_local InterruptScope* current_scope = nullptr;
 
+// fork()s this process descends from: a child's handler counts each one, so
+// a BuildLock taken in an ancestor counts as released (build_lock.h).
+std::atomic<uint64_t> forks{0};
+#ifndef _WIN32
+[[maybe_unused]] const int forks_counted = pthread_atfork(nullptr, nullptr, [] { forks.fetch_add(1, std::memory_order_relaxed); });
+#endif
+
 }  // namespace
+
+uint64_t fork_generation() { return forks.load(std::memory_order_relaxed); }
 
 InterruptScope::InterruptScope(std::function<bool()> poll)
     : poll_(std::move(poll)), owner_(std::this_thread::get_id()),

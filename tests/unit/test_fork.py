@@ -89,11 +89,17 @@ warnings.simplefilter("ignore", DeprecationWarning)  # 3.12+: "this process is m
 texels = np.random.default_rng(0).random((2048, 2048, 4)).astype(np.float32)
 quads = np.array([[[0.1, 0.1], [0.3, 0.1], [0.3, 0.3], [0.1, 0.3]], [[0.5, 0.5], [0.9, 0.6], [0.8, 0.9], [0.5, 0.7]]])
 expected = ffmip.filter(ffmip.MipMap(texels), quads, mode="trilinear").colors
-mip = ffmip.MipMap(texels)
-builder = threading.Thread(target=ffmip.filter, args=(mip, quads, "trilinear"))
-builder.start()
-time.sleep(0.05)
-built_at_fork = mip.pyramid_built
+# Fork while the builder thread is inside the build: try shorter waits until the
+# fork comes before the build's end (a quiet machine builds this in ~50 ms).
+for wait in (0.02, 0.01, 0.005, 0.002, 0.001, 0.0):
+    mip = ffmip.MipMap(texels)
+    builder = threading.Thread(target=ffmip.filter, args=(mip, quads, "trilinear"))
+    builder.start()
+    time.sleep(wait)
+    built_at_fork = mip.pyramid_built
+    if not built_at_fork:
+        break
+    builder.join()
 pid = os.fork()
 if pid == 0:
     os._exit(0 if np.array_equal(ffmip.filter(mip, quads, mode="trilinear").colors, expected) else 3)
@@ -113,10 +119,10 @@ print(json.dumps({"built_at_fork": built_at_fork, "status": status}))
 
 
 def test_a_child_forked_while_a_pyramid_is_built_builds_it_again():
-    """MipMap builds its pyramid under std::call_once; glibc's pthread_once,
-    which call_once uses, restarts in a child an initialisation a fork
-    interrupted, and the pyramid is computed whole from level 0, so the child
-    filters such a MipMap correctly (docs/decisions.md relies on this)."""
+    """MipMap builds its pyramid under a BuildLock, which a fork() releases
+    (its holder is not in the child), and the pyramid is computed whole from
+    level 0, so the child filters such a MipMap correctly (a std::mutex held
+    by the parent's builder made the child wait forever)."""
     try:
         run = subprocess.run([sys.executable, "-c", FORK_DURING_PYRAMID], capture_output=True, text=True, timeout=240)
     except subprocess.TimeoutExpired as e:
