@@ -154,7 +154,7 @@ inline constexpr double kUnbounded = std::numeric_limits<double>::quiet_NaN();
     X(ExactWindow, exact_window, ExactWindow::Eq11, kUnbounded, kUnbounded, kAnyInt,            \
       "ffm_exact's level: eq11 (eq 11's level, the window grown to the quad's cells, up to "    \
       "(a+1)(b+1) texels) or fit (FFM's own level and window).")                                \
-    X(double, ewa_max_anisotropy, 16.0, 1.0, kUnbounded, kAnyInt,                               \
+    X(double, ewa_max_anisotropy, 16.0, 1.0, 1024.0, kAnyInt,                                   \
       "ewa: the longest ellipse axis at most this many times the shortest (a ratio).")          \
     X(int, fa_max_probes, 16, 1, 1024, kAnyInt,                                                 \
       "footprint_assembly: the most probes per pixel.")                                         \

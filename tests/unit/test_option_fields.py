@@ -72,7 +72,7 @@ def test_ranges_and_choices():
         "isotropy_limit": (1.0, None),
         "two_window_limit": (1.0, None),
         "midline_width": (0.0, None),
-        "ewa_max_anisotropy": (1.0, None),
+        "ewa_max_anisotropy": (1.0, 1024.0),
         "fa_max_probes": (1, 1024),
         "supersample": (1, 256),
         "threads": (0, None),
@@ -103,7 +103,7 @@ def test_filter_path_replaces_path():
     "name, value",
     [("M", 12), ("isotropy_limit", 0.5), ("isotropy_limit", math.nan), ("two_window_limit", 0.5),
      ("two_window_limit", math.inf), ("midline_width", -1.0),
-     ("midline_width", math.inf), ("ewa_max_anisotropy", 0.0), ("fa_max_probes", 0),
+     ("midline_width", math.inf), ("ewa_max_anisotropy", 0.0), ("ewa_max_anisotropy", 1025.0), ("fa_max_probes", 0),
      ("fa_max_probes", 1025), ("supersample", 257), ("threads", -1)],
 )
 def test_native_filter_rechecks_every_range(name, value):
