@@ -178,6 +178,17 @@ def test_synthetic_sets_have_nothing_to_render(tmp_path):
         cycles.render_sweep(s)
 
 
+def test_scenes_outside_the_list_are_not_rendered(tmp_path):
+    """Only cycles.SCENES are rendered (minutes each at full size); another
+    builder's scene gets no results and costs no render."""
+    quads = synthetic.standard_sets(64, 10)["isotropic"]
+    s = Scene("tunnel", "tunnel", (1, 10), quads, np.arange(10), ffmip.MipMap(synthetic.checkerboard(64, 4)),
+              "tunnel", {"size": 10}, "checkerboard", 1)
+    assert "tunnel" not in cycles.SCENES and "checkerboard" in cycles.SCENES
+    ctx = ReportContext(tmp_path, quick=True, scenes=[s], modes=[ModeSpec.of("trilinear")], peers=[cycles])
+    assert cycles.results(ctx, s) == []
+
+
 def test_section_without_peers_says_so(scene, tmp_path):
     ctx = ReportContext(tmp_path, quick=True, scenes=[scene], modes=[ModeSpec.of("trilinear")], peers=[])
     sec = cycles.section(ctx)

@@ -72,6 +72,13 @@ FAMILY = "cycles"
 SAMPLES = (1, 4, 16, 64, 256)
 QUICK_SAMPLES = (1, 4)
 
+#: The scenes Cycles renders: the paper's two ground planes and the grazing
+#: view, where the targets compare peers. Each costs a sweep of five sample
+#: counts, each render timed on all threads and on one, twice where the
+#: texture cache exists: minutes a scene at 600x600 on two cores, so the rest
+#: of the report's scenes are left to ffmip's modes and OpenImageIO.
+SCENES = ("checkerboard", "map", "grazing_89")
+
 #: The Image Texture node's interpolation in every render (see the module text).
 INTERPOLATION = "Closest"
 
@@ -312,13 +319,13 @@ def render_sweep(scene: Scene, samples: Sequence[int] = SAMPLES, caches: Sequenc
 def results(ctx: ReportContext, scene: Scene) -> list[ModeResult]:
     """Cycles' results on ``scene``: one ModeResult per samples count and
     texture-cache setting (:data:`SAMPLES`, :data:`QUICK_SAMPLES` with
-    ``ctx.quick``); none for a synthetic footprint set, which has no scene to
-    render.
+    ``ctx.quick``); none for a scene outside :data:`SCENES` or a synthetic
+    footprint set, which has no scene to render.
 
     Raises:
         PeerUnavailable: bpy or OpenImageIO missing.
     """
-    if scene.builder is None:
+    if scene.builder not in SCENES:
         return []
     _require()
     import bpy
@@ -521,7 +528,7 @@ def section(ctx: ReportContext) -> Section:
     ffmip's modes its RMSE and the samples and seconds Cycles needs to match it
     (:func:`spp_to_match`)."""
     blocks = [
-        f"Cycles renders each scene with an emission shader (Image Texture **{INTERPOLATION}**, 1 px box pixel "
+        f"Cycles renders the scenes {', '.join(SCENES)} (where the report has them) with an emission shader (Image Texture **{INTERPOLATION}**, 1 px box pixel "
         "filter, no denoising or adaptive sampling, CPU); its error is measured against the same reference as "
         "ffmip's modes. Closest makes the samples' mean converge to the box integral of the texture over the "
         "pixel, as the reference does; what remains at many samples is the pixel weighed uniformly on the screen "
