@@ -36,9 +36,22 @@ SHARPER = "paper_m8_sharper_than_trilinear"
 MET, MISSED, UNMEASURED = "met", "missed", "not measured"
 
 
-def _row(id_, text, source, bound, status, value=None, scene=None, per_scene=None, how="", why=""):
+def _row(id_, text, source, bound, status, value=None, scene=None, per_scene=None, how="", why="", close=""):
+    """One target's verdict; ``close``: for a missed target of the issue, what
+    would meet it, read off this run's measurements."""
     return {"id": id_, "text": text, "source": source, "bound": bound, "status": status, "value": value,
-            "worst_scene": scene, "per_scene": per_scene or {}, "by_how_much": how, "why": why}
+            "worst_scene": scene, "per_scene": per_scene or {}, "by_how_much": how, "why": why, "close": close}
+
+
+def _fastest_within(m: dict, pts: dict, rmse: float) -> str:
+    """The fastest ffmip mode of a scene at ``rmse`` or lower, with its cost; or
+    how far ffmip's most accurate mode is from it."""
+    ok = {f: pts[f] for f in pts if m[f]["family"] == FFMIP and pts[f][1] <= rmse}
+    if ok:
+        f = min(ok, key=lambda k: ok[k][0])
+        return f"{f} ({ok[f][0]:.0f} ns/pixel, RMSE {ok[f][1]:.4g})"
+    f = min((k for k in pts if m[k]["family"] == FFMIP), key=lambda k: pts[k][1])
+    return f"none: the most accurate, {f}, needs {pts[f][1] / rmse:.2f}x lower error"
 
 
 def _no_peer(ctx: ReportContext, family: str | None) -> str:
@@ -56,7 +69,7 @@ def _no_peer(ctx: ReportContext, family: str | None) -> str:
 def pareto_is_ffmip(ctx: ReportContext, table: dict) -> dict:
     """No peer point on any scene's Pareto front."""
     text = "no peer mode is faster and more accurate than ffmip's: every Pareto front is ffmip's"
-    per, offenders, measured = {}, [], False
+    per, offenders, closing, measured = {}, [], [], False
     for key, m in table.items():
         pts = speed_error.scene_points(m)
         peers = [k for k in pts if m[k]["family"] != FFMIP]
@@ -70,18 +83,21 @@ def pareto_is_ffmip(ctx: ReportContext, table: dict) -> dict:
             cost, err = pts[k]
             better = [pts[f] for f in pts if m[f]["family"] == FFMIP and pts[f][1] <= err]
             if better:
-                offenders.append(f"{k} on {key}: the fastest ffmip mode at its RMSE or lower is "
-                                 f"{min(c for c, _ in better) / cost:.2f}x slower")
+                slowdown = min(c for c, _ in better) / cost
+                offenders.append(f"{k} on {key}: the fastest ffmip mode at its RMSE or lower is {slowdown:.2f}x slower")
+                closing.append(f"on {key}, an ffmip mode at RMSE {err:.4g} {slowdown:.2f}x faster than today's")
             else:
                 best = min(e for f, (_, e) in pts.items() if m[f]["family"] == FFMIP)
                 offenders.append(f"{k} on {key}: RMSE {err:.4g}, below every ffmip mode's (best {best:.4g})")
+                closing.append(f"on {key}, an ffmip mode with {best / err:.2f}x lower error than its best at under "
+                               f"{cost:.0f} ns/pixel")
     if not measured:
         return _row("issue_pareto_ffmip", text, "issue", "0 peer points on a front", UNMEASURED,
                     why=_no_peer(ctx, None))
     n = sum(per.values())
     return _row("issue_pareto_ffmip", text, "issue", "0 peer points on a front", MET if n == 0 else MISSED, n,
                 max(per, key=per.get) if n else None, per, f"{n} peer points on fronts" if n else "",
-                "; ".join(offenders))
+                "; ".join(offenders), "; ".join(dict.fromkeys(closing)))
 
 
 def _oiio_aniso(m: dict) -> list[str]:
@@ -115,9 +131,15 @@ def oiio_throughput(ctx: ReportContext, table: dict) -> dict:
         return _row("issue_oiio_10x", text, "issue", bound, UNMEASURED, why=_no_peer(ctx, OIIO))
     worst = min(per, key=per.get)
     v = per[worst]
+    close = ""
+    if v < OIIO_SPEEDUP:
+        key, o = worst.split(" / ", 1)
+        cost, err = speed_error.scene_points(table[key])[o]
+        close = (f"on {key}, an ffmip mode at RMSE {err:.4g} or lower in {cost / OIIO_SPEEDUP:.0f} ns/pixel: "
+                 + (f"{OIIO_SPEEDUP / v:.2f}x faster than the fastest today" if v > 0 else "none reaches that RMSE"))
     return _row("issue_oiio_10x", text, "issue", bound, MET if v >= OIIO_SPEEDUP else MISSED, v, worst, per,
                 f"{v:.2f}x, {'above' if v >= OIIO_SPEEDUP else 'below'} {OIIO_SPEEDUP:g}x by "
-                f"{abs(v / OIIO_SPEEDUP - 1) * 100:.0f} %", "; ".join(notes))
+                f"{abs(v / OIIO_SPEEDUP - 1) * 100:.0f} %", "; ".join(notes), close)
 
 
 def _grazing(key: str) -> bool:
@@ -142,8 +164,12 @@ def adaptive_vs_oiio(ctx: ReportContext, table: dict) -> list[dict]:
             continue
         worst = max(per, key=per.get)
         v = per[worst]
+        m = table[worst]
+        lowest = min(m[o]["all"]["rmse"] for o in _oiio_aniso(m))
+        close = ("" if v <= 1 else f"on {worst}, RMSE {lowest:.4g} or lower; this run's fastest ffmip mode there: "
+                 + _fastest_within(m, speed_error.scene_points(m), lowest))
         rows.append(_row(f"issue_adaptive_vs_oiio:{label}", text, "issue", "<= 1", MET if v <= 1 else MISSED, v,
-                         worst, per, f"RMSE ratio {v:.3f} ({(v - 1) * 100:+.1f} %)"))
+                         worst, per, f"RMSE ratio {v:.3f} ({(v - 1) * 100:+.1f} %)", close=close))
     return rows
 
 
@@ -161,8 +187,11 @@ def flicker(ctx: ReportContext) -> list[dict]:
                              why="no temporal section in this run recorded flicker (ctx.facts['flicker'])"))
             continue
         v = metrics.ratio(values[spec.label], values[tri])
+        steadier = [k for k, f in values.items() if k != tri and f <= values[tri]]
+        close = ("" if v <= 1 else f"{(1 - 1 / v) * 100:.0f} % less flicker; at or below trilinear's in this run: "
+                 + (", ".join(steadier) or "no other mode"))
         rows.append(_row(f"issue_flicker:{spec.label}", text, "issue", "<= 1", MET if v <= 1 else MISSED, v,
-                         how=f"flicker ratio {v:.3f} ({(v - 1) * 100:+.1f} %)"))
+                         how=f"flicker ratio {v:.3f} ({(v - 1) * 100:+.1f} %)", close=close))
     return rows
 
 
@@ -293,13 +322,13 @@ def section(ctx: ReportContext) -> Section:
              "a target holds when it holds on every scene that measured it. \"Sharper\" also asks a higher "
              "high-frequency energy (mean squared Laplacian of the luminance) than the other mode's. Timing targets "
              "use this run's medians on this machine.", "",
-             "| target | source | bound | value (worst scene) | status | by how much | measured where missed, or why not measured |",
-             "|---|---|---|---|---|---|---|"]
+             "| target | source | bound | value (worst scene) | status | by how much | measured where missed, or why not measured | what would meet it (from this run) |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         where = f" ({r['worst_scene']})" if r["worst_scene"] else ""
-        note = r["why"].replace("|", "/")
+        note, close = r["why"].replace("|", "/"), r["close"].replace("|", "/")
         lines.append(f"| {r['text']} | {r['source']} | {r['bound']} | {_value(r['value'])}{where} | "
-                     f"**{r['status']}** | {r['by_how_much']} | {note} |")
+                     f"**{r['status']}** | {r['by_how_much']} | {note} | {close} |")
     counts = {s: sum(r["status"] == s for r in rows) for s in (MET, MISSED, UNMEASURED)}
     lines += ["", f"{counts[MET]} met, {counts[MISSED]} missed, {counts[UNMEASURED]} not measured."]
     return Section("Targets and the paper's claims", "\n".join(lines), {"targets": rows, "counts": counts})

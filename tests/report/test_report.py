@@ -114,6 +114,8 @@ def test_every_target_has_a_status(out):
             assert r["by_how_much"] and r["value"] is not None, r
         if r["status"] == targets.UNMEASURED:
             assert r["why"], r
+        if r["source"] == "issue":  # the issue's targets say what would meet them where missed
+            assert bool(r["close"]) == (r["status"] == targets.MISSED), r
     # both peers ran (./run test installs OpenImageIO's library), so the Pareto target is measured
     families = {m["family"] for modes in _data(out, "measurements")["measurements"].values() for m in modes.values()}
     assert families == {"ffmip", "oiio", "cycles"}
