@@ -43,10 +43,15 @@ def _row(id_, text, source, bound, status, value=None, scene=None, per_scene=Non
             "worst_scene": scene, "per_scene": per_scene or {}, "by_how_much": how, "why": why, "close": close}
 
 
+def _ffmip_within(m: dict, pts: dict, rmse: float) -> dict:
+    """The scene's ffmip points (label: (ns/pixel, RMSE)) at ``rmse`` or lower."""
+    return {f: pts[f] for f in pts if m[f]["family"] == FFMIP and pts[f][1] <= rmse}
+
+
 def _fastest_within(m: dict, pts: dict, rmse: float) -> str:
     """The fastest ffmip mode of a scene at ``rmse`` or lower, with its cost; or
     how far ffmip's most accurate mode is from it."""
-    ok = {f: pts[f] for f in pts if m[f]["family"] == FFMIP and pts[f][1] <= rmse}
+    ok = _ffmip_within(m, pts, rmse)
     if ok:
         f = min(ok, key=lambda k: ok[k][0])
         return f"{f} ({ok[f][0]:.0f} ns/pixel, RMSE {ok[f][1]:.4g})"
@@ -81,9 +86,9 @@ def pareto_is_ffmip(ctx: ReportContext, table: dict) -> dict:
         per[key] = len(on)
         for k in on:
             cost, err = pts[k]
-            better = [pts[f] for f in pts if m[f]["family"] == FFMIP and pts[f][1] <= err]
+            better = _ffmip_within(m, pts, err)
             if better:
-                slowdown = min(c for c, _ in better) / cost
+                slowdown = min(c for c, _ in better.values()) / cost
                 offenders.append(f"{k} on {key}: the fastest ffmip mode at its RMSE or lower is {slowdown:.2f}x slower")
                 closing.append(f"on {key}, an ffmip mode at RMSE {err:.4g} {slowdown:.2f}x faster than today's")
             else:
@@ -117,7 +122,7 @@ def oiio_throughput(ctx: ReportContext, table: dict) -> dict:
             if o not in pts:
                 continue
             cost, err = pts[o]
-            ok = {f: pts[f] for f in pts if m[f]["family"] == FFMIP and pts[f][1] <= err}
+            ok = _ffmip_within(m, pts, err)
             if ok:
                 f = min(ok, key=lambda k: ok[k][0])
                 speedup = cost / ok[f][0]
