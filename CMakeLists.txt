@@ -24,27 +24,51 @@ find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 
-pybind11_add_module(_native
-  addon/native/bindings.cpp
-  addon/native/mipmap.cpp
-  addon/native/tables.cpp
+# What every object of _native is compiled with.
+add_library(ffmip_flags INTERFACE)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  # No fused multiply-add contraction: table weights and their checksums must
+  # come out the same on every compiler and CPU, and each kernel copy the same
+  # bits as the baseline's (isa.h).
+  target_compile_options(ffmip_flags INTERFACE -O3 -ffp-contract=off -Wall -Wextra)
+endif()
+if(FFMIP_DEBUG_CHECKS)
+  target_compile_definitions(ffmip_flags INTERFACE FFMIP_DEBUG_CHECKS)
+endif()
+
+# The filter kernels, compiled once per instruction set into namespaces of
+# their own (addon/native/isa.h): the baseline everywhere, and on x86-64 with
+# GCC the AVX2 and AVX-512 copies, which isa_begin.h's target pragmas enable.
+set(FFMIP_KERNEL_SOURCES
   addon/native/filter.cpp
-  addon/native/parallel.cpp
   addon/native/footprint_assembly.cpp
   addon/native/ffm_plan.cpp addon/native/ffm_window.cpp addon/native/ffm_collapsed.cpp
   addon/native/ffm_adaptive.cpp addon/native/ffm_exact.cpp
   addon/native/ewa.cpp
-  addon/native/reference.cpp
+  addon/native/reference.cpp)
+set(FFMIP_ISAS baseline)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND FFMIP_ISAS avx2 avx512)
+  target_compile_definitions(ffmip_flags INTERFACE FFMIP_MULTI_ISA)
+endif()
+
+pybind11_add_module(_native
+  addon/native/bindings.cpp
+  addon/native/isa.cpp addon/native/dispatch.cpp
+  addon/native/mipmap.cpp
+  addon/native/tables.cpp
+  addon/native/parallel.cpp
   addon/native/raster.cpp addon/native/raster_bindings.cpp)
-target_link_libraries(_native PRIVATE Threads::Threads)
-if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  # No fused multiply-add contraction: table weights and their checksums must
-  # come out the same on every compiler and CPU.
-  target_compile_options(_native PRIVATE -O3 -ffp-contract=off -Wall -Wextra)
-endif()
-if(FFMIP_DEBUG_CHECKS)
-  target_compile_definitions(_native PRIVATE FFMIP_DEBUG_CHECKS)
-endif()
+foreach(isa IN LISTS FFMIP_ISAS)
+  add_library(ffmip_kernels_${isa} OBJECT ${FFMIP_KERNEL_SOURCES})
+  set_target_properties(ffmip_kernels_${isa} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  string(TOUPPER ${isa} ISA)
+  target_compile_definitions(ffmip_kernels_${isa} PRIVATE FFMIP_ISA_NS=${isa} FFMIP_ISA_${ISA})
+  # pybind11's module flags (visibility, LTO) and ffmip_flags' apply to the copies too.
+  target_link_libraries(ffmip_kernels_${isa} PRIVATE pybind11::module ffmip_flags)
+  target_sources(_native PRIVATE $<TARGET_OBJECTS:ffmip_kernels_${isa}>)
+endforeach()
+target_link_libraries(_native PRIVATE Threads::Threads ffmip_flags)
 if(FFMIP_SANITIZE)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     message(FATAL_ERROR "FFMIP_SANITIZE needs GCC or Clang")
@@ -53,12 +77,13 @@ if(FFMIP_SANITIZE)
   # undefined behaviour fails the run.
   set(FFMIP_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined
       -fno-omit-frame-pointer -O1 -g)
-  target_compile_options(_native PRIVATE ${FFMIP_SANITIZE_FLAGS})
+  target_compile_options(ffmip_flags INTERFACE ${FFMIP_SANITIZE_FLAGS})
   target_link_options(_native PRIVATE -fsanitize=address,undefined)
 endif()
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  # x86-64-v2 (SSE4.2, the floor/round instructions): what Blender 4.2+ needs anyway.
-  target_compile_options(_native PRIVATE -march=x86-64-v2)
+  # x86-64-v2 (SSE4.2, the floor/round instructions): what Blender 4.2+ needs
+  # anyway. The wider kernel copies add their sets by pragma, not here.
+  target_compile_options(ffmip_flags INTERFACE -march=x86-64-v2)
 endif()
 
 # The bpy-free package ffmip is the addon/ folder's Python files plus _native

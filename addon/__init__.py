@@ -6,7 +6,7 @@ file). This module only re-exports the public API; the Blender layer lives
 in its own subpackages and imports bpy only when it is used.
 """
 
-from ._native import FilterPath
+from ._native import FilterPath, isa, supported_isas
 from ._version import __version__
 from .api import TEXEL_LIMIT, FilterResult, MipMap, filter, paper_premise
 from .cache import clear_table_memory, set_cache_directory, table_cache_stats
@@ -33,9 +33,11 @@ __all__ = [
     "WRAPS",
     "clear_table_memory",
     "filter",
+    "isa",
     "paper_premise",
     "set_cache_directory",
     "set_worker_spin",
+    "supported_isas",
     "table_cache_stats",
     "table_sizes",
     "worker_spin",

@@ -13,6 +13,7 @@
 #include <type_traits>
 
 #include "filter.h"
+#include "isa.h"
 #include "mipmap.h"
 #include "options.h"
 #include "parallel.h"
@@ -309,6 +310,16 @@ PYBIND11_MODULE(_native, m) {
         })
         .def("level", &level_array, py::arg("l"));
 
+    // The kernel copy is chosen here, at import: a FFMIP_ISA that names no set,
+    // or one this CPU cannot run, fails the import with isa.h's message.
+    const Isa active = active_isa();
+    m.def("isa", [active] { return std::string(isa_name(active)); },
+          "The instruction set whose kernel copy filters in this process: baseline, avx2 or avx512.");
+    m.def("supported_isas", [] {
+        std::vector<std::string> names;
+        for (Isa isa : supported_isas()) names.push_back(isa_name(isa));
+        return names;
+    }, "The instruction sets this build and CPU can run, baseline first (FFMIP_ISA forces one).");
     m.def("filter", &filter, py::arg("mip"), py::arg("quads"), py::arg("options"));
     m.def("paper_premise", &paper_premise, py::arg("mip"), py::arg("quads"), py::arg("M"), py::arg("snapping"),
           py::arg("threads"));

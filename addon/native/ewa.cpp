@@ -20,7 +20,9 @@
 
 #include "sampling.h"
 
-namespace ffmip {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS {
 
 namespace {
 
@@ -153,4 +155,6 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
     return r;
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
+
+#include "isa_end.h"

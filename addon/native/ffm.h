@@ -23,6 +23,7 @@
 #include <mutex>
 #include <vector>
 
+#include "isa.h"
 #include "footprint.h"
 #include "mipmap.h"
 #include "options.h"
@@ -30,7 +31,7 @@
 #include "tables.h"
 #include "vec2.h"
 
-namespace ffmip {
+namespace ffmip::FFMIP_ISA_NS {
 
 // Holds the tables one batch uses, resolved from the process-wide cache the
 // first time a pixel needs each shape and kept until the batch ends; shared by
@@ -109,4 +110,4 @@ class FFMFilter {
     std::mutex held_mutex_;  // guards held_'s first assignment
 };
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS

@@ -6,7 +6,9 @@
 #include "coverage.h"
 #include "ffm_internal.h"
 
-namespace ffmip {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS {
 
 using namespace ffm;
 
@@ -87,4 +89,6 @@ Sample FFMFilter::finish_adaptive(const AdaptivePending& pending) {
     return execute(one, q0);
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
+
+#include "isa_end.h"

@@ -7,7 +7,9 @@
 #include "coverage.h"
 #include "ffm_internal.h"
 
-namespace ffmip::ffm {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS::ffm {
 
 // ---- Collapsed::Box ------------------------------------------------------------------
 
@@ -81,4 +83,6 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, FilterPath path)
     return r;
 }
 
-}  // namespace ffmip::ffm
+}  // namespace ffmip::FFMIP_ISA_NS::ffm
+
+#include "isa_end.h"

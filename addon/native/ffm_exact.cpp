@@ -7,7 +7,9 @@
 #include "coverage.h"
 #include "ffm_internal.h"
 
-namespace ffmip {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS {
 
 using namespace ffm;
 
@@ -79,4 +81,6 @@ Sample FFMFilter::exact(const Footprint& fp) {
     return r;
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
+
+#include "isa_end.h"

@@ -6,11 +6,12 @@
 #include <cmath>
 #include <utility>
 
+#include "isa.h"
 #include "check.h"
 #include "ffm.h"
 #include "sampling.h"
 
-namespace ffmip::ffm {
+namespace ffmip::FFMIP_ISA_NS::ffm {
 
 // Texel (x, y) of the window of level l whose lower-left is (x0, y0): read in
 // place, for a w x h window that lies inside the level, or with the wrap rules.
@@ -94,4 +95,4 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, FilterPath path)
 // at p's level (FilterPath::FFMCollapsed).
 Sample collapsed_box(const MipMap& mip, const FFMFilter::Plan& p, Snapping snapping);
 
-}  // namespace ffmip::ffm
+}  // namespace ffmip::FFMIP_ISA_NS::ffm

@@ -13,7 +13,9 @@
 #include "ffm_internal.h"
 #include "log2.h"
 
-namespace ffmip {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS {
 
 namespace {
 
@@ -195,4 +197,6 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     return false;
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
+
+#include "isa_end.h"

@@ -8,7 +8,9 @@
 
 #include "ffm_internal.h"
 
-namespace ffmip {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS {
 
 using namespace ffm;
 
@@ -251,4 +253,6 @@ uint8_t FFMFilter::paper_premise(const Footprint& fp) {
     return 0;
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
+
+#include "isa_end.h"

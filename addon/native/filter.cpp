@@ -1,7 +1,8 @@
-// The batch entry point: prepares each footprint, dispatches on the mode, and
-// spreads the batch over worker threads. Pixels are independent, so the result
-// is bit-identical for any thread count.
-#include "filter.h"
+// One kernel copy's batch entry points (kernels.h; isa.h says which copies
+// exist): prepares each footprint, dispatches on the mode, and spreads the
+// batch over worker threads. Pixels are independent, so the result is
+// bit-identical for any thread count.
+#include "kernels.h"
 
 #include <algorithm>
 #include <cstring>
@@ -10,7 +11,9 @@
 #include "ffm.h"
 #include "sampling.h"
 
-namespace ffmip {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS {
 
 namespace {
 
@@ -26,29 +29,6 @@ constexpr int64_t kSamplesPerChunk = kChunk * 64;
 int64_t chunk_pixels(const FilterOptions& opt) {
     if (opt.mode != Mode::Supersample) return kChunk;
     return std::clamp<int64_t>(kSamplesPerChunk / (int64_t{opt.supersample} * opt.supersample), 1, kChunk);
-}
-
-// Pixels each worker must have before a batch takes it: waking a sleeping
-// pool thread delays the caller, so a worker should get several times that
-// delay of work, or two threads are slower than one (`benchmarks/threads.py`
-// times calls of growing size; docs/performance.md has the figures). A quarter
-// as many do while a pool thread polls for work (workers_polling()), which
-// starts without a kernel wake. The counts differ by mode as the per-pixel
-// costs do (benchmarks/filter_modes.py).
-int64_t pixels_per_worker(Mode mode) {
-    switch (mode) {
-        case Mode::Nearest:
-        case Mode::Bilinear:
-        case Mode::Trilinear: return 4096;
-        case Mode::FootprintAssembly:
-        case Mode::FFM:
-        case Mode::FFMAdaptive: return 1024;
-        case Mode::FFMExact: return 512;
-        case Mode::EWA: return 256;
-        case Mode::Supersample:
-        case Mode::Reference: return 128;
-    }
-    return 1024;
 }
 
 // Pixels ahead whose corners the batch loop asks the memory system for.
@@ -122,11 +102,6 @@ void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int thre
 
 }  // namespace
 
-int batch_workers(int64_t n, Mode mode, int threads) {
-    const int64_t per_worker = pixels_per_worker(mode) / (workers_polling() ? 4 : 1);
-    return static_cast<int>(std::clamp<int64_t>(n / per_worker, 1, worker_count(threads)));
-}
-
 void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& given,
                   const FilterOutput& out) {
     const FilterOptions opt = with_preset(given);
@@ -179,4 +154,6 @@ void paper_premise_batch(const MipMap& mip, const double* quads, int64_t n, int 
     });
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
+
+#include "isa_end.h"

@@ -7,10 +7,11 @@
 #include <cmath>
 #include <cstring>
 
+#include "isa.h"
 #include "mipmap.h"
 #include "vec2.h"
 
-namespace ffmip {
+namespace ffmip::FFMIP_ISA_NS {
 
 struct Footprint {
     // UV corners, shifted by whole periods on repeat and mirror axes, in
@@ -108,4 +109,4 @@ inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& 
     return true;
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS

@@ -6,7 +6,9 @@
 
 #include "sampling.h"
 
-namespace ffmip {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS {
 
 namespace {
 
@@ -65,4 +67,6 @@ Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max
     return r;
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
+
+#include "isa_end.h"

@@ -14,7 +14,9 @@
 #include "parallel.h"
 #include "sampling.h"
 
-namespace ffmip {
+#include "isa_begin.h"
+
+namespace ffmip::FFMIP_ISA_NS {
 
 namespace {
 
@@ -207,4 +209,6 @@ Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n) {
     return r;
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
+
+#include "isa_end.h"

@@ -4,12 +4,13 @@
 
 #include <cstdint>
 
+#include "isa.h"
 #include "color.h"
 #include "footprint.h"
 #include "mipmap.h"
 #include "options.h"
 
-namespace ffmip {
+namespace ffmip::FFMIP_ISA_NS {
 
 // What one filter returns for one pixel.
 struct Sample {
@@ -55,4 +56,4 @@ Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n);
 Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max_probes);
 Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy);
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS

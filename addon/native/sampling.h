@@ -7,10 +7,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "isa.h"
 #include "sample.h"
 #include "log2.h"
 
-namespace ffmip {
+namespace ffmip::FFMIP_ISA_NS {
 
 // Texels per UV unit on each axis of level l: (width, height).
 inline Vec2 texel_scale(const MipMap& mip, int l) {
@@ -141,4 +142,4 @@ inline Sample finish_trilinear(const MipMap& mip, const TrilinearPending& p) {
     return trilinear_sample(mip, p.lambda, p.uv);
 }
 
-}  // namespace ffmip
+}  // namespace ffmip::FFMIP_ISA_NS
