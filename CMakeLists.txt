@@ -46,10 +46,19 @@ set(FFMIP_KERNEL_SOURCES
   addon/native/ffm_adaptive.cpp addon/native/ffm_exact.cpp
   addon/native/ewa.cpp
   addon/native/reference.cpp)
+# FFMIP_KERNEL_ISAS limits the copies (baseline always), for a quicker build
+# while working on one; what ships holds all three.
 set(FFMIP_ISAS baseline)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  list(APPEND FFMIP_ISAS avx2 avx512)
-  target_compile_definitions(ffmip_flags INTERFACE FFMIP_MULTI_ISA)
+  set(FFMIP_KERNEL_ISAS "avx2;avx512" CACHE STRING "Kernel copies beside the baseline: avx2, avx512")
+  foreach(isa IN LISTS FFMIP_KERNEL_ISAS)
+    if(NOT isa MATCHES "^(avx2|avx512)$")
+      message(FATAL_ERROR "FFMIP_KERNEL_ISAS: no kernel copy '${isa}' (avx2, avx512)")
+    endif()
+    list(APPEND FFMIP_ISAS ${isa})
+    string(TOUPPER ${isa} ISA)
+    target_compile_definitions(ffmip_flags INTERFACE FFMIP_HAVE_${ISA})
+  endforeach()
 endif()
 
 pybind11_add_module(_native

@@ -43,8 +43,10 @@ int batch_workers(int64_t n, Mode mode, int threads) {
 void filter_batch(const MipMap& mip, const double* quads, int64_t n, const FilterOptions& opt,
                   const FilterOutput& out) {
     switch (active_isa()) {
-#if defined(FFMIP_MULTI_ISA)
+#if defined(FFMIP_HAVE_AVX512)
         case Isa::AVX512: return avx512::filter_batch(mip, quads, n, opt, out);
+#endif
+#if defined(FFMIP_HAVE_AVX2)
         case Isa::AVX2: return avx2::filter_batch(mip, quads, n, opt, out);
 #endif
         default: return baseline::filter_batch(mip, quads, n, opt, out);
@@ -54,8 +56,10 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
 void paper_premise_batch(const MipMap& mip, const double* quads, int64_t n, int M, Snapping snapping,
                          int threads, uint8_t* result) {
     switch (active_isa()) {
-#if defined(FFMIP_MULTI_ISA)
+#if defined(FFMIP_HAVE_AVX512)
         case Isa::AVX512: return avx512::paper_premise_batch(mip, quads, n, M, snapping, threads, result);
+#endif
+#if defined(FFMIP_HAVE_AVX2)
         case Isa::AVX2: return avx2::paper_premise_batch(mip, quads, n, M, snapping, threads, result);
 #endif
         default: return baseline::paper_premise_batch(mip, quads, n, M, snapping, threads, result);

@@ -13,13 +13,13 @@ namespace {
 bool runs(Isa isa) {
     switch (isa) {
         case Isa::Baseline: return true;
-#if defined(FFMIP_MULTI_ISA)
+#if defined(FFMIP_HAVE_AVX2)
         case Isa::AVX2: return __builtin_cpu_supports("x86-64-v3");
-        case Isa::AVX512: return __builtin_cpu_supports("x86-64-v4");
-#else
-        case Isa::AVX2:
-        case Isa::AVX512: return false;
 #endif
+#if defined(FFMIP_HAVE_AVX512)
+        case Isa::AVX512: return __builtin_cpu_supports("x86-64-v4");
+#endif
+        default: return false;
     }
     return false;
 }

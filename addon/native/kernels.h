@@ -1,7 +1,7 @@
 // The batch entry points of each kernel copy (isa.h): the same functions as
 // filter.h's, which dispatch to the active copy's. A copy's namespace is
-// declared only where this build compiles it (FFMIP_MULTI_ISA: the AVX2 and
-// AVX-512 copies, on x86-64 with GCC).
+// declared only where this build compiles it (FFMIP_HAVE_AVX2 and _AVX512:
+// on x86-64 with GCC, CMakeLists.txt).
 #pragma once
 
 #include <cstdint>
@@ -18,8 +18,10 @@
 
 namespace ffmip {
 FFMIP_DECLARE_KERNELS(baseline)
-#if defined(FFMIP_MULTI_ISA)
+#if defined(FFMIP_HAVE_AVX2)
 FFMIP_DECLARE_KERNELS(avx2)
+#endif
+#if defined(FFMIP_HAVE_AVX512)
 FFMIP_DECLARE_KERNELS(avx512)
 #endif
 }  // namespace ffmip
