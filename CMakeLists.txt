@@ -73,6 +73,12 @@ foreach(isa IN LISTS FFMIP_ISAS)
   set_target_properties(ffmip_kernels_${isa} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   string(TOUPPER ${isa} ISA)
   target_compile_definitions(ffmip_kernels_${isa} PRIVATE FFMIP_ISA_NS=${isa} FFMIP_ISA_${ISA})
+  # -fno-trapping-math lets floor and conversions vectorize (it changes no
+  # value, only which FP exception flags may be raised, which nothing reads);
+  # -Wno-psabi: simd.h's inline helpers pass vectors wider than the baseline's.
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(ffmip_kernels_${isa} PRIVATE -fno-trapping-math -Wno-psabi)
+  endif()
   # pybind11's module flags (visibility, LTO) and ffmip_flags' apply to the copies too.
   target_link_libraries(ffmip_kernels_${isa} PRIVATE pybind11::module ffmip_flags)
   target_sources(_native PRIVATE $<TARGET_OBJECTS:ffmip_kernels_${isa}>)
