@@ -40,6 +40,9 @@ MEASURES = {
     "ns_1": "nanoseconds a pixel on one thread (median of the timed runs)",
     "mpx_per_s": "million pixels a second on one thread (1000 / ns_1)",
     "thread_speedup": "one thread's time over all threads' (ns_1 / ns_all)",
+    # benchmarks/filter_modes.py --against REV (targets with a revision)
+    "revision_speedup": "the revision's ns_1 over this build's, on the same footprints, timed interleaved",
+    "two_thread_speedup": "one thread's time over two threads', on sets of 64k footprints and up",
     # benchmarks/footprints_blender.py
     "footprints_s": "seconds of ffmip.blender.footprints() on its 1920x1080 view (median)",
     "bake_s": "seconds of the 600x600 bake of every mode, start-up excluded (median)",
@@ -132,7 +135,10 @@ class Target:
     divided by the same measure of ``against`` when that is given (a ratio
     from one run). It holds when the value is below ``below``, at most
     ``at_most`` and at least ``at_least`` (each bound that is set).
-    ``benchmark`` names the script under ``benchmarks/`` that measures it."""
+    ``benchmark`` names the script under ``benchmarks/`` that measures it;
+    with a ``revision``, it is measured by that script's ``--against
+    revision`` run, which times this build beside the revision's. ``sets``
+    names the footprint sets it is evaluated on (None: every set)."""
 
     id: str
     source: str  # "paper" (the paper's claim), "notes" (paper/NOTES.md) or "project"
@@ -146,8 +152,12 @@ class Target:
     at_least: float | None = None
     tested: bool = False  # asserted by tests/unit/test_accuracy.py on its grazing plane
     min_cpus: int = 1  # not evaluated on machines with fewer hardware threads
+    revision: str | None = None  # a commit: measured by `benchmark --against revision`
+    sets: tuple[str, ...] | None = None
 
     def __post_init__(self):
+        if self.sets is not None:
+            object.__setattr__(self, "sets", tuple(self.sets))
         if self.measure not in MEASURES:
             raise ValueError(f"target {self.id!r}: measure must be one of {', '.join(MEASURES)}, got {self.measure!r}")
         if self.below is None and self.at_most is None and self.at_least is None:

@@ -15,17 +15,32 @@ runs each mode's calls back to back instead, so they find the texels of their
 own footprints still cached (a renderer's steady state). The random sets'
 ratios differ between the two; the grazing plane's hardly do.
 
+--against REV compares two builds instead: this one and the build of commit
+REV (benchmarks/revisions.py builds and installs it under .venvs/against once),
+each in a worker process (filter_worker.py) on the same footprints, every
+timed call on REV's build and then on this one, in the order above. It prints
+per texture, set and mode both builds' ns/pixel, REV's time over this build's,
+the times over trilinear's and, on sets of 64k footprints and up, two threads'
+speed-up over one; then the targets of targets.toml that name REV. --isa
+forces this build's kernels (FFMIP_ISA), with or without --against.
+
     python benchmarks/filter_modes.py [--repeats 3] [--order per-mode] [--json out.json]
-        [--footprints 20000] [--size 1024] [--plane 600]
+        [--footprints 20000] [--size 1024] [--plane 600] [--isa avx2]
+        [--against 990891f [--configs trilinear,"ffm M=16"]]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 # Before numpy loads: OpenBLAS's idle worker threads spin for a while after any
 # BLAS call and would compete with the all-threads timings. Nothing here needs them.
@@ -34,7 +49,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 import ffmip  # noqa: E402
+import revisions  # noqa: E402  (this folder is on sys.path when a script here runs)
 from ffmip import metrics, synthetic  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
 
 # (label, mode, keyword arguments)
 CONFIGS = [
@@ -62,27 +80,28 @@ CONFIGS = [
 ]
 
 
+def schedule(configs, repeats, order="round-robin", threads=(1, 0)):
+    """The timed calls in the order they run, as (label, mode, options,
+    threads) for each entry of ``configs`` ((label, mode, options) as in
+    CONFIGS) and each thread count. Round-robin: the repeats go over all
+    configs in turn, so a slow spell of the machine falls on every mode alike
+    and the ratios stay fair. Per-mode: each config's repeats back to back,
+    the thread counts alternating."""
+    rounds = [configs] * repeats if order == "round-robin" else [[c] * repeats for c in configs]
+    for configs_in_turn in rounds:
+        for label, mode, kw in configs_in_turn:
+            for t in threads:
+                yield label, mode, kw, t
+
+
 def timings(mip, quads, repeats, order="round-robin"):
-    """Median seconds per config on one thread and on all threads. Round-robin:
-    the repeats go over all configs in turn, so a slow spell of the machine
-    falls on every mode alike and the ratios stay fair. Per-mode: each config's
-    repeats back to back, one thread and all threads alternating."""
+    """Median seconds per (label, threads) of every config on one thread and
+    on all threads (0), in :func:`schedule`'s order."""
     runs = {(label, threads): [] for label, _, _ in CONFIGS for threads in (1, 0)}
-
-    def run(label, mode, kw):
-        for threads in (1, 0):
-            t0 = time.perf_counter()
-            ffmip.filter(mip, quads, mode, threads=threads, **kw)
-            runs[label, threads].append(time.perf_counter() - t0)
-
-    if order == "round-robin":
-        for _ in range(repeats):
-            for config in CONFIGS:
-                run(*config)
-    else:
-        for config in CONFIGS:
-            for _ in range(repeats):
-                run(*config)
+    for label, mode, kw, threads in schedule(CONFIGS, repeats, order):
+        t0 = time.perf_counter()
+        ffmip.filter(mip, quads, mode, threads=threads, **kw)
+        runs[label, threads].append(time.perf_counter() - t0)
     return {key: float(np.median(v)) for key, v in runs.items()}
 
 
@@ -187,11 +206,25 @@ def row_of(results, tex, fset, config):
     raise KeyError(f"no benchmark config runs {config}: add it to CONFIGS")
 
 
-def target_table(results, targets=None) -> str:
+def names_revision(target, revision) -> bool:
+    """Whether ``target`` belongs to a run against ``revision`` (a full sha;
+    None: to a run of this build alone)."""
+    if revision is None or target.revision is None:
+        return revision is None and target.revision is None
+    try:
+        return revisions.resolve(target.revision) == revision
+    except ValueError:  # a commit this clone lacks
+        return False
+
+
+def target_table(results, targets=None, revision=None) -> str:
     """Every filter_modes target of targets.toml against the measurements,
-    per texture and set, as a markdown table."""
+    per texture and set, as a markdown table: those of a run of this build
+    alone, or with ``revision`` (a full sha) those of a run against it. A cell reads "-" where the
+    target does not apply to the set and "n/a" where the run did not measure
+    it (two threads on a small set)."""
     targets = [t for t in (targets or metrics.targets()) if t.benchmark == "filter_modes"
-               and (os.cpu_count() or 1) >= t.min_cpus]
+               and names_revision(t, revision) and (os.cpu_count() or 1) >= t.min_cpus]
     lines = ["| claim or target | source | bound | " + " | ".join(
         f"{tex} {fset}" for tex in results for fset in results[tex]) + " |"]
     lines.append("|---|---|---|" + "---:|" * sum(len(results[tex]) for tex in results))
@@ -199,8 +232,14 @@ def target_table(results, targets=None) -> str:
         cells = []
         for tex in results:
             for fset in results[tex]:
-                value = t.value(lambda spec, measure: row_of(results, tex, fset, spec)[measure])
-                cells.append(f"{value:.3f} {'yes' if t.holds(value) else '**no**'}")
+                rows = [row_of(results, tex, fset, spec) for spec in (t.config, t.against) if spec is not None]
+                if t.sets is not None and fset not in t.sets:
+                    cells.append("-")
+                elif any(t.measure not in row for row in rows):
+                    cells.append("n/a")
+                else:
+                    value = t.value(lambda spec, measure: row_of(results, tex, fset, spec)[measure])
+                    cells.append(f"{value:.3f} {'yes' if t.holds(value) else '**no**'}")
         lines.append(f"| {t.text} | {t.source} | {t.bound()} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -222,7 +261,160 @@ def footprint_sets(size, n, plane):
     return sets
 
 
-def main():
+#: Footprints a set needs for --against to time it on two threads as well
+#: (issue 16's target: "two threads ... on batches of 64k pixels and up").
+LARGE_SET = 65536
+
+
+def against_configs(targets=None):
+    """The CONFIGS entries that the targets of --against runs name (as the
+    config or its baseline), in CONFIGS order."""
+    specs = [spec for t in (targets or metrics.targets()) if t.revision is not None
+             for spec in (t.config, t.against) if spec is not None]
+    return [c for c in CONFIGS if {"mode": c[1], **c[2]} in specs]
+
+
+class Worker:
+    """A child process (filter_worker.py) that times ffmip.filter calls with
+    the build its environment ``env`` imports, on the inputs in ``folder``.
+    ``build`` is its description of that build (version, file, isa)."""
+
+    def __init__(self, env, folder):
+        self.proc = subprocess.Popen([sys.executable, str(HERE / "filter_worker.py"), str(folder)],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+        self.build = self._answer()
+
+    def _answer(self):
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError(f"a timing worker ended (exit {self.proc.wait()}); its error is above")
+        return json.loads(line)
+
+    def seconds(self, **request) -> float:
+        """Seconds of one ffmip.filter call (filter_worker.py's request)."""
+        self.proc.stdin.write(json.dumps(request) + "\n")
+        self.proc.stdin.flush()
+        return self._answer()["seconds"]
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.proc.stdin.close()
+        self.proc.wait()
+
+
+def compare_builds(envs, textures, sets, configs, repeats, order, folder):
+    """Times two builds on the same inputs, each in its own worker process.
+
+    envs: {"old": environment, "new": environment} of the workers (the
+        revision's build and this one's). textures: {name: (H, W, C)
+        float32}; sets: {name: (N, 4, 2)}; both saved into ``folder`` as the
+        workers' inputs. configs: (label, mode, options) entries of CONFIGS.
+    Every call of :func:`schedule` runs on the old build, then on the new
+    one, so both see the same machine; sets of LARGE_SET footprints and up
+    are timed on two threads too.
+
+    Returns ({texture: {set: {"footprints": N, "rows": [...]}}}, {"old":
+    build, "new": build}), a row per config with its medians in ns/pixel,
+    ``revision_speedup`` (old ns_1 over new), ``time_ratio`` (to trilinear,
+    where timed), ``two_thread_speedup`` (large sets; "_old" suffixed: the
+    old build's) and every call's seconds.
+    """
+    folder = Path(folder)
+    for name, texels in textures.items():
+        np.save(folder / f"texture-{name}.npy", texels)
+    for name, quads in sets.items():
+        np.save(folder / f"set-{name}.npy", quads)
+    with contextlib.ExitStack() as stack:
+        workers = {b: stack.enter_context(Worker(env, folder)) for b, env in envs.items()}
+        results = {}
+        for tex in textures:
+            results[tex] = {}
+            for fset, quads in sets.items():
+                threads = (1, 2) if len(quads) >= LARGE_SET and (os.cpu_count() or 1) >= 2 else (1,)
+                # Warm-up: every table this batch needs, so no timing includes building it.
+                for w in workers.values():
+                    for _, mode, kw in configs:
+                        w.seconds(texture=tex, set=fset, mode=mode, options=kw, threads=1, pixels=64)
+                runs = {(b, label, t): [] for b in workers for label, _, _ in configs for t in threads}
+                for label, mode, kw, t in schedule(configs, repeats, order, threads):
+                    for b, w in workers.items():
+                        runs[b, label, t].append(w.seconds(texture=tex, set=fset, mode=mode, options=kw, threads=t))
+                results[tex][fset] = {"footprints": len(quads), "rows": against_rows(runs, configs, len(quads))}
+        return results, {b: w.build for b, w in workers.items()}
+
+
+def against_rows(runs, configs, n):
+    """compare_builds' rows from the seconds of every call, ``runs[build,
+    label, threads]``, over n footprints."""
+    med = {key: float(np.median(v)) for key, v in runs.items()}
+    rows = []
+    for label, mode, kw in configs:
+        row = {"config": label, "mode": mode, "options": kw,
+               "ns_1": med["new", label, 1] / n * 1e9, "ns_1_old": med["old", label, 1] / n * 1e9,
+               "seconds": {f"{b} {t} thread{'s' * (t > 1)}": runs[b, lab, t] for b, lab, t in runs if lab == label}}
+        row["revision_speedup"] = row["ns_1_old"] / row["ns_1"]
+        if ("new", label, 2) in med:
+            row["two_thread_speedup"] = med["new", label, 1] / med["new", label, 2]
+            row["two_thread_speedup_old"] = med["old", label, 1] / med["old", label, 2]
+        rows.append(row)
+    base = next((r for r in rows if r["config"] == "trilinear"), None)
+    for r in rows if base else ():
+        r["time_ratio"] = metrics.ratio(r["ns_1"], base["ns_1"])
+        r["time_ratio_old"] = metrics.ratio(r["ns_1_old"], base["ns_1_old"])
+    return rows
+
+
+def against_table(title, rows, pixels, old) -> str:
+    """One texture and set of an --against run, as markdown."""
+    out = [f"\n### {title}: {pixels:,} footprints\n",
+           f"| mode | ns/px {old} | ns/px this build | {old} / this | time / trilinear {old} | this "
+           f"| 2 threads speed-up {old} | this |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    cell = lambda r, key, fmt: format(r[key], fmt) if key in r else "-"  # noqa: E731
+    for r in rows:
+        out.append(f"| {r['config']} | {r['ns_1_old']:.1f} | {r['ns_1']:.1f} | {r['revision_speedup']:.2f}x "
+                   f"| {cell(r, 'time_ratio_old', '.2f')} | {cell(r, 'time_ratio', '.2f')} "
+                   f"| {cell(r, 'two_thread_speedup_old', '.2f')} | {cell(r, 'two_thread_speedup', '.2f')} |")
+    return "\n".join(out)
+
+
+def build_line(name, build) -> str:
+    """A worker's build in one line."""
+    isa = f", kernels {build['isa']}" if build["isa"] else ", no run-time ISA dispatch"
+    return f"- {name}: ffmip {build['version']} from `{build['file']}`{isa}"
+
+
+def run_against(args, textures, sets) -> int:
+    """--against: this build beside revision args.against's; prints the
+    comparison and writes args.json."""
+    sha = revisions.resolve(args.against)
+    old = sha[:9]
+    envs = {"old": revisions.child_env(revisions.install(sha)), "new": revisions.child_env(isa=args.isa)}
+    revisions.require_isa(envs["new"], args.isa)
+    configs = [c for c in CONFIGS if c[0] in args.configs.split(",")] if args.configs else against_configs()
+    with tempfile.TemporaryDirectory(prefix="ffmip-against-") as folder:
+        results, builds = compare_builds(envs, textures, sets, configs, args.repeats, args.order, folder)
+    print()
+    print(build_line(old, builds["old"]))
+    print(build_line("this build", builds["new"]))
+    print(f"\nBoth builds in worker processes on the same footprints, each call on {old} then on this "
+          f"build; medians of {args.repeats}, one thread; two threads too on sets of {LARGE_SET:,} "
+          "footprints and up.")
+    print(f"\n### Targets against {old} (the speed-ups are {old}'s time over this build's)\n")
+    table = target_table(results, revision=sha)
+    print(table if table.count("\n") > 1 else f"No target of targets.toml names {old}.")
+    for tex in results:
+        for fset, entry in results[tex].items():
+            print(against_table(f"{tex} / {fset}", entry["rows"], entry["footprints"], old))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"against": sha, "builds": builds, "results": results}, f, indent=1)
+    return 0
+
+
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="timed runs per mode (median reported)")
     ap.add_argument("--footprints", type=int, default=20000, help="footprints per random set")
@@ -232,15 +424,33 @@ def main():
                     help="round-robin: timed runs go over all modes in turn (cold caches); "
                     "per-mode: each mode's runs back to back (warm caches)")
     ap.add_argument("--json", help="also write the measurements here")
-    args = ap.parse_args()
+    ap.add_argument("--against", metavar="REV",
+                    help="time this build beside the build of commit REV (built and installed under .venvs/against "
+                    "once), interleaved on the same footprints, against the targets that name REV")
+    ap.add_argument("--isa", help="run this build under FFMIP_ISA=ISA (baseline, avx2, avx512)")
+    ap.add_argument("--configs", help="with --against: the CONFIGS labels to time, comma-separated "
+                    "(default: those its targets name)")
+    args = ap.parse_args(argv)
+    if args.isa and not args.against and os.environ.get("FFMIP_ISA") != args.isa:
+        # FFMIP_ISA is read once, when ffmip is imported: this process imported it already.
+        return subprocess.call([sys.executable, __file__, *(sys.argv[1:] if argv is None else argv)],
+                               env={**os.environ, "FFMIP_ISA": args.isa})
+    isa = getattr(ffmip, "isa", lambda: None)()
+    if args.isa and not args.against and isa != args.isa:
+        sys.exit(f"--isa {args.isa}: this build runs {isa or 'without run-time ISA dispatch (no ffmip.isa())'}")
 
-    print(f"# ffmip {ffmip.__version__}: filter modes, speed against error")
+    title = f"this build against {args.against}" if args.against else "speed against error"
+    print(f"# ffmip {ffmip.__version__}: filter modes, {title}")
     print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} hardware threads, Python {platform.python_version()}, numpy {np.__version__}; timed runs {args.order}")
     textures = {
         "checkerboard": synthetic.checkerboard(args.size, 16),
         "value_noise": synthetic.value_noise(args.size),
     }
     sets = footprint_sets(args.size, args.footprints, args.plane)
+    if args.against:
+        return run_against(args, textures, sets)
+    if isa:
+        print(f"\nKernels: {isa} (of {', '.join(ffmip.supported_isas())} on this CPU)")
     results = {}
     tables = []
     for tname, tex in textures.items():
@@ -258,7 +468,8 @@ def main():
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=1)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -3,8 +3,10 @@
 Runs, each in a child process of this interpreter: the report
 (``python -m ffmip report``, into docs/report beside the doc: speed against
 error of every mode and peer, and every claim and target), threads.py (two threads against one), huge_pages.py (MIP levels
-on huge pages or not), instruction_counts.py (valgrind; skipped where it is
-missing), footprints_blender.py and farm_overhead.py (where bpy imports). Their markdown output
+on huge pages or not), filter_modes.py --against 990891f and
+instruction_counts.py --against 990891f (issue 16's kernels against the build
+before them; the counts need valgrind and are skipped where it is missing),
+footprints_blender.py and farm_overhead.py (where bpy imports). Their markdown output
 goes into the doc under a header naming the commit, the machine, its load and
 the date, so every figure in the doc comes from the same run and none is
 written by hand.
@@ -14,7 +16,9 @@ written by hand.
 
 --quick runs every benchmark on tiny inputs, once (a smoke test of the
 benchmarks and of the doc's structure; its figures mean nothing), and skips
-the instruction counts and the Blender layer, which take minutes at any size.
+the instruction counts and the Blender layer, which take minutes at any size,
+and the comparison with 990891f where that build is not installed yet (it
+takes minutes to build).
 """
 
 from __future__ import annotations
@@ -31,6 +35,8 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+import revisions  # this folder is on sys.path when a script here runs
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -54,7 +60,12 @@ class Section:
     args: tuple[str, ...]  # the full run
     quick_args: tuple[str, ...] | None  # None: not run with --quick
     intro: str
-    needs: str = ""  # "valgrind", "bpy", "linux" or "2 cores"
+    needs: str = ""  # "valgrind", "bpy", "linux", "2 cores" or "build REV" (not built by --quick)
+    parts: tuple[Section, ...] = ()  # further runs in this section, each under its own title
+
+
+#: The commit issue 16's kernels are measured against (its targets name it too).
+ISSUE_16_BASE = "990891f"
 
 
 SECTIONS = [
@@ -82,11 +93,21 @@ SECTIONS = [
         "(prctl), on a large random RGBA float texture; below 1, huge pages are faster.",
         needs="linux"),
     Section(
-        "Instructions per pixel", "instruction_counts.py",
-        (), None,
-        "valgrind's callgrind counts, which repeat exactly for the same build whatever the machine's "
-        "load: grazing-plane footprints on a 256² checkerboard, taken evenly across the plane.",
-        needs="valgrind"),
+        "Data-parallel kernels (issue 16)", "filter_modes.py",
+        ("--against", ISSUE_16_BASE),
+        ("--against", ISSUE_16_BASE, "--repeats", "1", "--footprints", "200", "--size", "64", "--plane", "48"),
+        f"This build beside the build of {ISSUE_16_BASE}, the kernels before issue 16, installed apart "
+        "(benchmarks/revisions.py) and run in worker processes on the same footprints, each call on "
+        f"{ISSUE_16_BASE}'s build and then on this one; the targets are issue 16's (targets.toml, "
+        f"`revision = \"{ISSUE_16_BASE}\"`).",
+        needs=f"build {ISSUE_16_BASE}",
+        parts=(Section(
+            "Instructions per pixel, before and after", "instruction_counts.py",
+            ("--against", ISSUE_16_BASE), None,
+            "valgrind's callgrind counts, which repeat exactly for the same build whatever the machine's "
+            "load: grazing-plane footprints on a 256² checkerboard, taken evenly across the plane, "
+            f"with {ISSUE_16_BASE}'s build and with this one.",
+            needs="valgrind"),)),
     Section(
         "The Blender layer", "footprints_blender.py",
         ("--repeat", "5"), None,
@@ -104,8 +125,13 @@ SECTIONS = [
 ]
 
 
-def missing(needs: str) -> str | None:
-    """Why a section cannot run here, or None."""
+def missing(needs: str, quick: bool) -> str | None:
+    """Why a section cannot run here (with --quick if ``quick``), or None."""
+    if needs.startswith("build ") and quick:
+        rev = needs.split(" ", 1)[1]
+        if not revisions.installed(revisions.resolve(rev)):
+            return (f"the build of {rev} is not installed, and --quick builds none "
+                    f"(`python benchmarks/filter_modes.py --against {rev}` installs it)")
     if needs == "valgrind" and not shutil.which("valgrind"):
         return "valgrind is not on PATH"
     if needs == "bpy" and importlib.util.find_spec("bpy") is None:
@@ -118,12 +144,22 @@ def missing(needs: str) -> str | None:
 
 
 def run_section(section: Section, quick: bool, report: Path) -> tuple[str, float]:
-    """(markdown body, seconds) of one section; the report's is written into
-    folder ``report``."""
+    """(markdown body, seconds) of one section and its parts; the report's
+    is written into folder ``report``."""
+    body, seconds = run_script(section, quick, report)
+    for part in section.parts:
+        text, more = run_section(part, quick, report)
+        body += f"\n### {part.title}\n\n{part.intro}\n\n{text}"
+        seconds += more
+    return body, seconds
+
+
+def run_script(section: Section, quick: bool, report: Path) -> tuple[str, float]:
+    """(markdown body, seconds) of one section's own run."""
     args = section.quick_args if quick else section.args
     if args is None:
         return "Not run with `--quick`.\n", 0.0
-    why = missing(section.needs)
+    why = missing(section.needs, quick)
     if why:
         return f"Not run: {why}.\n", 0.0
     if section.script == REPORT:

@@ -14,6 +14,14 @@ moved and scaled so that they cross the texture's edges and wrap seams.
 `compare` prints how many arrays differ, by configuration, and exits with 1
 where any does. Colours, levels, texel counts and paths are all compared.
 
+    python benchmarks/same_bits.py isas [--against 990891f] [--keep DIR]
+
+`isas` saves the installed build's outputs once under each kernel set this
+CPU runs (ffmip.supported_isas(); a child process each, FFMIP_ISA set) and
+compares each to the baseline kernels' or, with --against REV, to the build
+of commit REV's (benchmarks/revisions.py builds it once); it exits with 1
+where any array differs. It takes save's --size, --footprints and --sets.
+
 Expected differences against a build before issue 19's EWA and labelling
 changes (docs/decisions.md, "Hostile input"): ewa's colours (its sums went
 to double), and, from the canonical corner labelling, which changes the
@@ -24,8 +32,11 @@ reference and ffm_adaptive (its two-window levels); all by rounding only.
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
+import tempfile
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 
@@ -91,14 +102,73 @@ def compare(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> list[str]:
     return [k for k in keys if k not in a or k not in b or not np.array_equal(a[k], b[k], equal_nan=True)]
 
 
+def load(path) -> dict[str, np.ndarray]:
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files}
+
+
+def print_differences(a: dict[str, np.ndarray], b: dict[str, np.ndarray], what: str = "") -> bool:
+    """Prints how many arrays of ``a`` and ``b`` differ, by config (``what``
+    names the pair); whether any does."""
+    bad = compare(a, b)
+    print(f"{what}{len(set(a) | set(b))} arrays; {len(bad)} differ")
+    for config, count in sorted(Counter(k.rsplit("/", 1)[0].split("/", 4)[4] for k in bad).items()):
+        print(f"  {config}: {count}")
+    return bool(bad)
+
+
+def save_in_child(out: Path, save_args: list[str], env: dict[str, str]) -> None:
+    """``same_bits.py save out save_args`` in a child process with environment
+    ``env`` (the build and FFMIP_ISA it picks)."""
+    run = subprocess.run([sys.executable, __file__, "save", str(out), *save_args], capture_output=True, text=True,
+                         env=env)
+    if run.returncode != 0:
+        raise RuntimeError(f"same_bits.py save failed (FFMIP_ISA={env.get('FFMIP_ISA', '')}):\n{run.stderr[-3000:]}")
+
+
+def isas(save_args: list[str], folder: Path, against: str | None = None) -> int:
+    """The ``isas`` command: saves under every ISA the installed build runs
+    here into ``folder`` and compares each to baseline's outputs, or to those
+    of commit ``against``'s build; 1 where any array differs."""
+    import ffmip
+    import revisions  # this folder is on sys.path when a script here runs
+
+    names = getattr(ffmip, "supported_isas", lambda: [])()
+    if not names:
+        print("this build has no run-time ISA dispatch (no ffmip.supported_isas()): nothing to compare")
+        return 0
+    files = {}
+    for isa in names:
+        env = revisions.child_env(isa=isa)
+        runs = revisions.isa_of(env)
+        if runs != isa:
+            raise RuntimeError(f"FFMIP_ISA={isa}, but ffmip.isa() says {runs}")
+        files[isa] = folder / f"{isa}.npz"
+        save_in_child(files[isa], save_args, env)
+    if against:
+        base = f"{revisions.resolve(against)[:9]} (--against {against})"
+        files[base] = folder / "against.npz"
+        save_in_child(files[base], save_args, revisions.child_env(revisions.install(against)))
+    else:
+        base = "baseline"
+    reference = load(files[base])
+    differ = [print_differences(reference, load(files[isa]), f"{isa} against {base}: ") for isa in names
+              if isa != base]
+    return 1 if any(differ) else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     save = sub.add_parser("save", help="filter with the installed build and save every output")
     save.add_argument("out")
-    save.add_argument("--size", type=int, default=96, help="texture size in texels (default 96)")
-    save.add_argument("--footprints", type=int, default=2000, help="footprints per random set (default 2000)")
-    save.add_argument("--sets", default="", help="comma-separated standard sets (default: all)")
+    forced = sub.add_parser("isas", help="save under every ISA this CPU runs and compare each to baseline's")
+    forced.add_argument("--against", metavar="REV", help="compare each to the build of commit REV instead")
+    forced.add_argument("--keep", metavar="DIR", help="keep the saved files in DIR (default: a temporary folder)")
+    for p in (save, forced):
+        p.add_argument("--size", type=int, default=96, help="texture size in texels (default 96)")
+        p.add_argument("--footprints", type=int, default=2000, help="footprints per random set (default 2000)")
+        p.add_argument("--sets", default="", help="comma-separated standard sets (default: all)")
     cmp = sub.add_parser("compare", help="compare two saved files to the bit")
     cmp.add_argument("a")
     cmp.add_argument("b")
@@ -109,14 +179,14 @@ def main(argv: list[str] | None = None) -> int:
         np.savez_compressed(args.out, **out)
         print(f"{len(out)} arrays saved to {args.out}")
         return 0
-    with np.load(args.a) as fa, np.load(args.b) as fb:
-        a = {k: fa[k] for k in fa.files}
-        b = {k: fb[k] for k in fb.files}
-    bad = compare(a, b)
-    print(f"{len(set(a) | set(b))} arrays; {len(bad)} differ")
-    for config, count in sorted(Counter(k.rsplit("/", 1)[0].split("/", 4)[4] for k in bad).items()):
-        print(f"  {config}: {count}")
-    return 1 if bad else 0
+    if args.command == "isas":
+        save_args = ["--size", str(args.size), "--footprints", str(args.footprints), "--sets", args.sets]
+        if args.keep:
+            Path(args.keep).mkdir(parents=True, exist_ok=True)
+            return isas(save_args, Path(args.keep), args.against)
+        with tempfile.TemporaryDirectory(prefix="ffmip-isas-") as folder:
+            return isas(save_args, Path(folder), args.against)
+    return 1 if print_differences(load(args.a), load(args.b)) else 0
 
 
 if __name__ == "__main__":

@@ -227,9 +227,10 @@ def _measure_of(ctx: ReportContext, scene, m: dict):
 def toml_target(ctx: ReportContext, table: dict, target: metrics.Target) -> dict:
     """One ``targets.toml`` target measured on every scene."""
     bound = target.bound()
-    if target.benchmark != "filter_modes":
+    if target.benchmark != "filter_modes" or target.revision:
+        run = f"{target.benchmark}.py" + (f" --against {target.revision}" if target.revision else "")
         return _row(target.id, target.text, target.source, bound, UNMEASURED,
-                    why=f"measured by benchmarks/{target.benchmark}.py, not by the report")
+                    why=f"measured by benchmarks/{run}, not by the report")
     if (os.cpu_count() or 1) < target.min_cpus:
         return _row(target.id, target.text, target.source, bound, UNMEASURED,
                     why=f"needs {target.min_cpus} hardware threads, this machine has {os.cpu_count()}")

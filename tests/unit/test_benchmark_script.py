@@ -31,7 +31,7 @@ def test_filter_modes_benchmark_runs_and_reports_every_target(tmp_path):
     assert ref["rmse"] == 0.0
     claims = run.stdout.split("### Claims and targets")[1].split("\n### ")[0]
     for t in metrics.targets():
-        if t.benchmark == "filter_modes" and (os.cpu_count() or 1) >= t.min_cpus:
+        if t.benchmark == "filter_modes" and t.revision is None and (os.cpu_count() or 1) >= t.min_cpus:
             line = next(line for line in claims.splitlines() if line.startswith(f"| {t.text} |"))
             assert line.count(" yes") + line.count(" **no**") == 8, line
 
@@ -65,7 +65,10 @@ def test_performance_doc_quick_run_writes_every_section(tmp_path):
     sections = re.findall(r"^## (.+)$", text, re.M)
     assert sections == [s.title for s in performance_doc.SECTIONS]
     body = dict(zip(sections, re.split(r"^## .+$", text, flags=re.M)[1:]))
-    assert "Not run with `--quick`" in body["Instructions per pixel"]
+    # issue 16's comparison: run where the other build is installed, its instruction counts not with --quick
+    issue_16 = body["Data-parallel kernels (issue 16)"]
+    assert re.search(r"^### Instructions per pixel, before and after\n(.*\n)*Not run with `--quick`", issue_16, re.M)
+    assert "`python benchmarks/filter_modes.py --against 990891f --repeats 1" in issue_16 or "Not run:" in issue_16
     # the report's run, its summary and targets below the section's heading, its links beside the doc
     report = body["Accuracy and speed of every mode"]
     if "Not run:" not in report:
