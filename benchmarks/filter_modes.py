@@ -18,7 +18,9 @@ ratios differ between the two; the grazing plane's hardly do.
 --against REV compares two builds instead: this one and the build of commit
 REV (benchmarks/revisions.py builds and installs it under .venvs/against once),
 each in a worker process (filter_worker.py) on the same footprints, every
-timed call on REV's build and then on this one, in the order above. It prints
+timed call on both builds, one after the other (which goes first alternates
+from one repeat of a config to the next: an even --repeats balances it), in
+the order above. It prints
 per texture, set and mode both builds' ns/pixel, REV's time over this build's,
 the times over trilinear's and, on sets of 64k footprints and up, two threads'
 speed-up over one; then the targets of targets.toml that name REV. --isa
@@ -223,7 +225,7 @@ def target_table(results, targets=None, revision=None) -> str:
     alone, or with ``revision`` (a full sha) those of a run against it. A cell reads "-" where the
     target does not apply to the set and "n/a" where the run did not measure
     it (two threads on a small set)."""
-    targets = [t for t in (targets or metrics.targets()) if t.benchmark == "filter_modes"
+    targets = [t for t in (metrics.targets() if targets is None else targets) if t.benchmark == "filter_modes"
                and names_revision(t, revision) and (os.cpu_count() or 1) >= t.min_cpus]
     lines = ["| claim or target | source | bound | " + " | ".join(
         f"{tex} {fset}" for tex in results for fset in results[tex]) + " |"]
@@ -269,7 +271,7 @@ LARGE_SET = 65536
 def against_configs(targets=None):
     """The CONFIGS entries that the targets of --against runs name (as the
     config or its baseline), in CONFIGS order."""
-    specs = [spec for t in (targets or metrics.targets()) if t.revision is not None
+    specs = [spec for t in (metrics.targets() if targets is None else targets) if t.revision is not None
              for spec in (t.config, t.against) if spec is not None]
     return [c for c in CONFIGS if {"mode": c[1], **c[2]} in specs]
 
@@ -311,9 +313,10 @@ def compare_builds(envs, textures, sets, configs, repeats, order, folder):
         revision's build and this one's). textures: {name: (H, W, C)
         float32}; sets: {name: (N, 4, 2)}; both saved into ``folder`` as the
         workers' inputs. configs: (label, mode, options) entries of CONFIGS.
-    Every call of :func:`schedule` runs on the old build, then on the new
-    one, so both see the same machine; sets of LARGE_SET footprints and up
-    are timed on two threads too.
+    Every call of :func:`schedule` runs on both builds, one after the other,
+    so both see the same machine; which goes first alternates from one
+    repeat of a config to the next. Sets of LARGE_SET footprints and up are
+    timed on two threads too.
 
     Returns ({texture: {set: {"footprints": N, "rows": [...]}}}, {"old":
     build, "new": build}), a row per config with its medians in ns/pixel,
@@ -339,8 +342,12 @@ def compare_builds(envs, textures, sets, configs, repeats, order, folder):
                         w.seconds(texture=tex, set=fset, mode=mode, options=kw, threads=1, pixels=64)
                 runs = {(b, label, t): [] for b in workers for label, _, _ in configs for t in threads}
                 for label, mode, kw, t in schedule(configs, repeats, order, threads):
-                    for b, w in workers.items():
-                        runs[b, label, t].append(w.seconds(texture=tex, set=fset, mode=mode, options=kw, threads=t))
+                    # The build that runs second runs faster (up to 1.2x when both are the same
+                    # build): each config's calls take turns going first.
+                    turn = list(workers) if len(runs["old", label, t]) % 2 == 0 else list(workers)[::-1]
+                    for b in turn:
+                        runs[b, label, t].append(
+                            workers[b].seconds(texture=tex, set=fset, mode=mode, options=kw, threads=t))
                 results[tex][fset] = {"footprints": len(quads), "rows": against_rows(runs, configs, len(quads))}
         return results, {b: w.build for b, w in workers.items()}
 
@@ -393,17 +400,24 @@ def run_against(args, textures, sets) -> int:
     old = sha[:9]
     envs = {"old": revisions.child_env(revisions.install(sha)), "new": revisions.child_env(isa=args.isa)}
     revisions.require_isa(envs["new"], args.isa)
-    configs = [c for c in CONFIGS if c[0] in args.configs.split(",")] if args.configs else against_configs()
+    configs = against_configs()
+    if args.configs:
+        unknown = set(args.configs.split(",")) - {label for label, _, _ in CONFIGS}
+        if unknown:
+            sys.exit(f"--configs: no config is labelled {', '.join(sorted(unknown))}")
+        configs = [c for c in CONFIGS if c[0] in args.configs.split(",")]
     with tempfile.TemporaryDirectory(prefix="ffmip-against-") as folder:
         results, builds = compare_builds(envs, textures, sets, configs, args.repeats, args.order, folder)
     print()
     print(build_line(old, builds["old"]))
     print(build_line("this build", builds["new"]))
-    print(f"\nBoth builds in worker processes on the same footprints, each call on {old} then on this "
-          f"build; medians of {args.repeats}, one thread; two threads too on sets of {LARGE_SET:,} "
-          "footprints and up.")
+    print(f"\nBoth builds in worker processes on the same footprints, each call on both in turn (the "
+          f"first of the two alternating); medians of {args.repeats}, one thread; two threads too on sets "
+          f"of {LARGE_SET:,} footprints and up.")
     print(f"\n### Targets against {old} (the speed-ups are {old}'s time over this build's)\n")
-    table = target_table(results, revision=sha)
+    timed = [{"mode": mode, **kw} for _, mode, kw in configs]
+    targets = [t for t in metrics.targets() if all(spec in timed for spec in (t.config, t.against) if spec)]
+    table = target_table(results, targets, revision=sha)
     print(table if table.count("\n") > 1 else f"No target of targets.toml names {old}.")
     for tex in results:
         for fset, entry in results[tex].items():

@@ -94,11 +94,11 @@ SECTIONS = [
         needs="linux"),
     Section(
         "Data-parallel kernels (issue 16)", "filter_modes.py",
-        ("--against", ISSUE_16_BASE),
-        ("--against", ISSUE_16_BASE, "--repeats", "1", "--footprints", "200", "--size", "64", "--plane", "48"),
+        ("--against", ISSUE_16_BASE, "--repeats", "4"),
+        ("--against", ISSUE_16_BASE, "--repeats", "2", "--footprints", "200", "--size", "64", "--plane", "48"),
         f"This build beside the build of {ISSUE_16_BASE}, the kernels before issue 16, installed apart "
         "(benchmarks/revisions.py) and run in worker processes on the same footprints, each call on "
-        f"{ISSUE_16_BASE}'s build and then on this one; the targets are issue 16's (targets.toml, "
+        "both builds in turn; the targets are issue 16's (targets.toml, "
         f"`revision = \"{ISSUE_16_BASE}\"`).",
         needs=f"build {ISSUE_16_BASE}",
         parts=(Section(

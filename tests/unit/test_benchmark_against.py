@@ -254,7 +254,7 @@ def test_the_quick_doc_builds_no_revision(monkeypatch):
 
 def test_the_issue_16_section_runs_the_comparison_and_the_counts():
     section = next(s for s in performance_doc.SECTIONS if s.title == "Data-parallel kernels (issue 16)")
-    assert section.script == "filter_modes.py" and section.args == ("--against", performance_doc.ISSUE_16_BASE)
+    assert section.script == "filter_modes.py" and section.args[:2] == ("--against", performance_doc.ISSUE_16_BASE)
     assert [(p.script, p.args) for p in section.parts] == [
         ("instruction_counts.py", ("--against", performance_doc.ISSUE_16_BASE))]
 

@@ -68,7 +68,7 @@ def test_performance_doc_quick_run_writes_every_section(tmp_path):
     # issue 16's comparison: run where the other build is installed, its instruction counts not with --quick
     issue_16 = body["Data-parallel kernels (issue 16)"]
     assert re.search(r"^### Instructions per pixel, before and after\n(.*\n)*Not run with `--quick`", issue_16, re.M)
-    assert "`python benchmarks/filter_modes.py --against 990891f --repeats 1" in issue_16 or "Not run:" in issue_16
+    assert "`python benchmarks/filter_modes.py --against 990891f --repeats 2" in issue_16 or "Not run:" in issue_16
     # the report's run, its summary and targets below the section's heading, its links beside the doc
     report = body["Accuracy and speed of every mode"]
     if "Not run:" not in report:
