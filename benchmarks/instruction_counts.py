@@ -87,7 +87,7 @@ def table(counts: dict[str, dict[str, float]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--modes", default="nearest,trilinear,footprint_assembly,ffm,ffm_adaptive,ffm_exact,ewa")
+    ap.add_argument("--modes", default="nearest,bilinear,trilinear,footprint_assembly,ffm,ffm_adaptive,ffm_exact,ewa,reference")
     ap.add_argument("--pixels", type=int, default=20000)
     ap.add_argument("--isa", help="run the installed build under FFMIP_ISA=ISA (baseline, avx2; not avx512)")
     ap.add_argument("--against", metavar="REV", help="count the build of commit REV too, side by side")
