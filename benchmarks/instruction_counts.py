@@ -15,8 +15,9 @@ and table building.
 the build of commit REV too (benchmarks/revisions.py builds and installs it
 once) and prints both counts side by side, with REV's over this build's.
 
-Needs valgrind on PATH. valgrind runs no AVX-512 instructions: --isa avx512
-fails under it.
+Needs valgrind on PATH. valgrind does not run AVX-512 instructions (its CPUID
+leaves them out), so under it a build picks at most avx2, and --isa avx512
+fails.
 """
 
 from __future__ import annotations
@@ -87,7 +88,8 @@ def table(counts: dict[str, dict[str, float]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--modes", default="nearest,bilinear,trilinear,footprint_assembly,ffm,ffm_adaptive,ffm_exact,ewa,reference")
+    ap.add_argument("--modes",
+                    default="nearest,bilinear,trilinear,footprint_assembly,ffm,ffm_adaptive,ffm_exact,ewa,reference")
     ap.add_argument("--pixels", type=int, default=20000)
     ap.add_argument("--isa", help="run the installed build under FFMIP_ISA=ISA (baseline, avx2; not avx512)")
     ap.add_argument("--against", metavar="REV", help="count the build of commit REV too, side by side")
