@@ -27,6 +27,9 @@ changes (docs/decisions.md, "Hostile input"): ewa's colours (its sums went
 to double), and, from the canonical corner labelling, which changes the
 float rounding of centres and sample points, supersample, footprint_assembly,
 reference and ffm_adaptive (its two-window levels); all by rounding only.
+990891f, the commit issue 16's speed targets name, is such a build: against
+it those five modes differ, so the bits of a new kernel are checked against
+a build after issue 19 (the commit the kernels start from).
 """
 
 from __future__ import annotations

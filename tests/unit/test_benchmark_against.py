@@ -267,3 +267,24 @@ def test_the_worker_protocol(tmp_path):
         assert w.build["version"] and w.build["file"].endswith("__init__.py")
         assert w.seconds(texture="t", set="s", mode="ffm", options={"M": 16}, threads=1, pixels=3) > 0
     assert w.proc.returncode == 0
+
+
+def test_same_bits_isas_against_a_revision_compares_every_isa_to_that_build(monkeypatch, tmp_path, capsys):
+    import ffmip
+
+    monkeypatch.setattr(ffmip, "supported_isas", lambda: ["baseline", "avx2"], raising=False)
+    monkeypatch.setattr(revisions, "isa_of", lambda env: env["FFMIP_ISA"])
+    monkeypatch.setattr(revisions, "install", lambda rev: tmp_path / "old-site")
+    saved = []
+
+    def fake_save(out, save_args, env):
+        saved.append(env.get("FFMIP_ISA") or env["PYTHONPATH"].split(":")[0])
+        np.savez(out, **{"t/4/repeat/s/ewa/colors": np.zeros(2, np.float32)})
+
+    monkeypatch.setattr(same_bits, "save_in_child", fake_save)
+    assert same_bits.main(["isas", "--against", "HEAD", "--keep", str(tmp_path)]) == 0
+    assert saved == ["baseline", "avx2", str(tmp_path / "old-site")]
+    head = revisions.resolve("HEAD")[:9]
+    out = capsys.readouterr().out
+    assert f"baseline against {head} (--against HEAD): 1 arrays; 0 differ" in out
+    assert f"avx2 against {head} (--against HEAD): 1 arrays; 0 differ" in out
