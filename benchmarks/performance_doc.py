@@ -96,7 +96,7 @@ SECTIONS = [
         "Data-parallel kernels (issue 16)", "filter_modes.py",
         ("--against", ISSUE_16_BASE, "--repeats", "4"),
         ("--against", ISSUE_16_BASE, "--repeats", "2", "--footprints", "200", "--size", "64", "--plane", "48"),
-        f"This build beside the build of {ISSUE_16_BASE}, the kernels before issue 16, installed apart "
+        f"This build beside the build of {ISSUE_16_BASE} (issue 16's reference revision), installed apart "
         "(benchmarks/revisions.py) and run in worker processes on the same footprints, each call on "
         "both builds in turn; the targets are issue 16's (targets.toml, "
         f"`revision = \"{ISSUE_16_BASE}\"`).",
