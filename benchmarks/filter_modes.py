@@ -24,7 +24,9 @@ the order above. It prints
 per texture, set and mode both builds' ns/pixel, REV's time over this build's,
 the times over trilinear's and, on sets of 64k footprints and up, two threads'
 speed-up over one; then the targets of targets.toml that name REV. --isa
-forces this build's kernels (FFMIP_ISA), with or without --against.
+forces this build's kernels (FFMIP_ISA), with or without --against. With a
+clean tree, --against HEAD times the installed build against itself: how far
+its ratios stray from 1 is the noise of the machine and of the order.
 
     python benchmarks/filter_modes.py [--repeats 3] [--order per-mode] [--json out.json]
         [--footprints 20000] [--size 1024] [--plane 600] [--isa avx2]
