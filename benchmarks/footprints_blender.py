@@ -11,6 +11,15 @@
 3. the start-up it excludes: `import bpy` in a fresh interpreter;
 
 then the Blender targets of ffmip's targets.toml beside (1) and (2).
+
+    python benchmarks/footprints_blender.py --against 990891f [--repeat 2]
+
+times two bakes with this build and with the build of commit REV instead
+(benchmarks/revisions.py builds it once): the demo's 600x600 bake of every
+mode, and a 1920x1080 bake of the same scene in trilinear, ffm, ffm_adaptive
+and reference. Each bake runs in a child process per build (after one
+untimed bake there, which builds and caches the tables), the builds taking
+turns to go first; medians of --repeat such runs each.
 """
 
 from __future__ import annotations
@@ -67,11 +76,69 @@ def terrain(scenes, n=224):
     return scene
 
 
+# One bake in a child process: `python -c BAKE_CHILD WHICH THREADS` prints the
+# timed bake's seconds, whole and per mode's filter step, as JSON. The API it
+# uses is the same in every revision --against is meant for.
+BAKE_CHILD = r"""
+import json, sys, tempfile, time
+from ffmip.blender import bake, scenes
+which, threads = sys.argv[1], int(sys.argv[2])
+scene = scenes.checkerboard()
+if which == "four_1920":
+    scenes.set_render(scene, 1920, 1080)
+modes = "all" if which == "all_600" else "trilinear,ffm,ffm_adaptive,reference"
+with tempfile.TemporaryDirectory() as tmp:
+    run = lambda: bake.bake_scene(scene, out=tmp, image="checkerboard", modes=modes, threads=threads, progress=False)
+    run()
+    t0 = time.perf_counter()
+    res = run()
+    seconds = time.perf_counter() - t0
+print(json.dumps({"bake_s": seconds, "pixels": int(res.mask.sum()),
+                  "filter_s": {m: res.stats[m][-1]["timing"]["filter_s"] for m in res.modes}}))
+"""
+
+BAKES = {"all_600": "600x600, every mode", "four_1920": "1920x1080, trilinear, ffm, ffm_adaptive, reference"}
+
+
+def bakes_against(revision: str, repeat: int, threads: int) -> int:
+    """--against: each bake under this build and under `revision`'s, in turns."""
+    import json
+
+    import revisions
+
+    old_site = revisions.install(revision)
+    sha = revisions.resolve(revision)
+    envs = {"this build": revisions.child_env(), sha[:10]: revisions.child_env(old_site)}
+    print(f"# The Blender bakes before and after: this build against {sha[:10]} "
+          f"({repeat} runs each, medians, threads={threads or 'all'})")
+    for which, title in BAKES.items():
+        runs = {name: [] for name in envs}
+        for r in range(repeat):
+            for name in (list(envs) if r % 2 == 0 else list(envs)[::-1]):
+                out = subprocess.run([sys.executable, "-c", BAKE_CHILD, which, str(threads)], env=envs[name],
+                                     capture_output=True, text=True)
+                if out.returncode != 0:
+                    sys.exit(f"the {which} bake failed under {name}:\n{out.stderr[-3000:]}")
+                runs[name].append(json.loads(out.stdout.strip().splitlines()[-1]))
+        new, old = (runs[name] for name in envs)
+        print(f"\n## {title} ({new[0]['pixels']:,} pixels)\n")
+        print(f"| step | {sha[:10]} s | this build s | speed-up |\n|---|---:|---:|---:|")
+        rows = [("whole bake, files included", lambda x: x["bake_s"])]
+        rows += [(f"filter: {m}", lambda x, m=m: x["filter_s"][m]) for m in new[0]["filter_s"]]
+        for label, get in rows:
+            a, b = statistics.median(map(get, old)), statistics.median(map(get, new))
+            print(f"| {label} | {a:.3f} | {b:.3f} | {a / b:.2f}x |")
+    return 0
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--threads", type=int, default=0)
+    p.add_argument("--against", metavar="REV", help="time the two bakes against the build of commit REV")
     args = p.parse_args()
+    if args.against:
+        return bakes_against(args.against, args.repeat, args.threads)
 
     import os
 

@@ -6,7 +6,8 @@ error of every mode and peer, and every claim and target), threads.py (two threa
 on huge pages or not), filter_modes.py --against 990891f and
 instruction_counts.py --against 990891f (issue 16's kernels against the build
 before them; the counts need valgrind and are skipped where it is missing),
-footprints_blender.py and farm_overhead.py (where bpy imports). Their markdown output
+footprints_blender.py (with its bakes --against 990891f) and farm_overhead.py
+(where bpy imports). Their markdown output
 goes into the doc under a header naming the commit, the machine, its load and
 the date, so every figure in the doc comes from the same run and none is
 written by hand.
@@ -113,7 +114,13 @@ SECTIONS = [
         ("--repeat", "5"), None,
         "`ffmip.blender.footprints()` on a large mesh, and the demo's bake (every mode, files "
         "written), with the bpy module.",
-        needs="bpy"),
+        needs="bpy",
+        parts=(Section(
+            "The bakes before and after issue 16's kernels", "footprints_blender.py",
+            ("--against", ISSUE_16_BASE, "--repeat", "2"), None,
+            f"The demo's 600x600 bake of every mode and a 1920x1080 bake of the same scene in four modes, "
+            f"each in child processes with this build and with {ISSUE_16_BASE}'s, in turns.",
+            needs=f"build {ISSUE_16_BASE}"),)),
     Section(
         "Farm chunks", "farm_overhead.py",
         ("--repeats", "3"), ("--size", "24", "--frames", "4", "--chunks", "2", "--repeats", "1"),
