@@ -67,6 +67,9 @@ class Section:
 
 #: The commit issue 16's kernels are measured against (its targets name it too).
 ISSUE_16_BASE = "990891f"
+#: The commit whose scalar kernels issue 16's replace: the bits they must keep
+#: (990891f's differ by issue 19's labelling and EWA changes: same_bits.py).
+ISSUE_16_BITS = "05fe3b6"
 
 
 SECTIONS = [
@@ -108,7 +111,14 @@ SECTIONS = [
             "valgrind's callgrind counts, which repeat exactly for the same build whatever the machine's "
             "load: grazing-plane footprints on a 256² checkerboard, taken evenly across the plane, "
             f"with {ISSUE_16_BASE}'s build and with this one.",
-            needs="valgrind"),)),
+            needs="valgrind"),
+            Section(
+                "Same bits under every instruction set", "same_bits.py",
+                ("isas", "--against", ISSUE_16_BITS), None,
+                f"Every mode's outputs under each kernel copy this CPU runs, against those of {ISSUE_16_BITS}'s "
+                "build (the scalar kernels the copies replace): every array must match to the bit.",
+                needs=f"build {ISSUE_16_BITS}"),
+        )),
     Section(
         "The Blender layer", "footprints_blender.py",
         ("--repeat", "5"), None,
