@@ -256,7 +256,11 @@ def test_the_issue_16_section_runs_the_comparison_and_the_counts():
     section = next(s for s in performance_doc.SECTIONS if s.title == "Data-parallel kernels (issue 16)")
     assert section.script == "filter_modes.py" and section.args[:2] == ("--against", performance_doc.ISSUE_16_BASE)
     assert [(p.script, p.args) for p in section.parts] == [
-        ("instruction_counts.py", ("--against", performance_doc.ISSUE_16_BASE))]
+        ("instruction_counts.py", ("--against", performance_doc.ISSUE_16_BASE)),
+        ("same_bits.py", ("isas", "--against", performance_doc.ISSUE_16_BITS))]
+    blender = next(s for s in performance_doc.SECTIONS if s.script == "footprints_blender.py")
+    assert [(p.script, p.args[:2]) for p in blender.parts] == [
+        ("footprints_blender.py", ("--against", performance_doc.ISSUE_16_BASE))]
 
 
 def test_the_worker_protocol(tmp_path):
