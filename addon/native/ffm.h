@@ -89,15 +89,20 @@ class FFMFilter {
     // Filters the planned window with table weights, or along the midline of
     // q0 (the unsnapped quad in level-0 texels) where it is collapsed or thin.
     Sample execute(const Plan& p, const Quad& q0);
+    // execute()'s table lookup and collapsed path, apart from its cheap early
+    // exits so that they do not pay for its registers.
+    __attribute__((noinline)) Sample execute_window(const Plan& p, const Quad& q0);
     const WeightTable& table(int shape);
     // q0 (level-0 texels) in the texels of level l.
     Quad at_level(const Quad& q0, int l) const { return q0.scaled(level_scale_[l].x, level_scale_[l].y); }
 
     const MipMap& mip_;
     const FilterOptions& opt_;
-    // A table shape a x b (powers of two) and the exact factors plan() uses.
+    // A table shape a x b (powers of two), its snap positions along u and v
+    // for the batch's snapping, and the exact factors plan() uses.
     struct Shape {
         int a, b;
+        int grid_w, grid_h;
         double inv_a, inv_b, a_over_b, b_over_a;
     };
     std::vector<Shape> shapes_;

@@ -7,7 +7,7 @@
 #include <iterator>
 
 #if defined(__SSE4_1__)
-#include <smmintrin.h>
+#include <immintrin.h>  // the AVX copies' intrinsics too: GCC declares them all
 #endif
 
 #include "ffm_internal.h"
@@ -41,15 +41,24 @@ Snapped snap(const Quad& q0, const Vec2& scale, Snapping snapping) {
     Snapped s;
     const double offset = snapping == Snapping::Midpoint ? 0.0 : 0.5;
 #if defined(__SSE4_1__)
-    // A corner's two coordinates to an instruction, and the extent from
-    // minima and maxima of (u, v) pairs. The same operations as the scalar
-    // code below, so the same cells.
+    // Two corners' coordinates to an instruction (four with AVX), and the
+    // extent from minima and maxima of (u, v) pairs. The same operations as
+    // the scalar code below, so the same cells.
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    const __m256d sc = _mm256_set_pd(scale.y, scale.x, scale.y, scale.x), off = _mm256_set1_pd(offset);
+    auto cells = [&](int k) {  // corners k and k + 1: x y x y
+        return _mm256_cvttpd_epi32(_mm256_floor_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_loadu_pd(&q0.p[k].x), sc), off)));
+    };
+    const __m128i c01 = cells(0);  // x0 y0 x1 y1
+    const __m128i c23 = cells(2);  // x2 y2 x3 y3
+#else
     const __m128d sc = _mm_set_pd(scale.y, scale.x), off = _mm_set1_pd(offset);
     auto cell = [&](int k) {
         return _mm_cvttpd_epi32(_mm_floor_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(&q0.p[k].x), sc), off)));
     };
     const __m128i c01 = _mm_unpacklo_epi64(cell(0), cell(1));  // x0 y0 x1 y1
     const __m128i c23 = _mm_unpacklo_epi64(cell(2), cell(3));  // x2 y2 x3 y3
+#endif
     const __m128i a = _mm_shuffle_epi32(c01, _MM_SHUFFLE(3, 1, 2, 0));  // x0 x1 y0 y1
     const __m128i b = _mm_shuffle_epi32(c23, _MM_SHUFFLE(3, 1, 2, 0));  // x2 x3 y2 y3
     _mm_storeu_si128(reinterpret_cast<__m128i*>(s.gx), _mm_unpacklo_epi64(a, b));
@@ -74,14 +83,12 @@ Snapped snap(const Quad& q0, const Vec2& scale, Snapping snapping) {
     return s;
 }
 
-// Whether an a x b window anchored at the extent's lower-left holds every
-// snapped corner: the extent spans no more than the window's snap positions.
-bool fits(const Snapped& s, Snapping snapping, int a, int b) {
-    return s.w < snap_positions(a, snapping) && s.h < snap_positions(b, snapping);
-}
+// Whether a window of gw x gh snap positions anchored at the extent's
+// lower-left holds every snapped corner.
+bool fits(const Snapped& s, int gw, int gh) { return s.w < gw && s.h < gh; }
 
-void place(const Snapped& s, Snapping snapping, FFMFilter::Plan& p) {
-    const int gw = snap_positions(p.a, snapping);
+// The plan's window and corners from s, for a window of gw x gh snap positions.
+void place(const Snapped& s, int gw, int gh, FFMFilter::Plan& p) {
     p.x0 = s.x0, p.y0 = s.y0;
     // Into locals first: stores through p could alias s, which kept the
     // compiler from treating the four corners at once.
@@ -93,8 +100,7 @@ void place(const Snapped& s, Snapping snapping, FFMFilter::Plan& p) {
     std::memcpy(p.gx, gx, sizeof gx), std::memcpy(p.gy, gy, sizeof gy), std::memcpy(p.pos, pos, sizeof pos);
     p.extent[0] = s.w, p.extent[1] = s.h;
     // Every corner on the window's grid: its position indexes the table.
-    for (int k = 0; k < 4; ++k)
-        FFMIP_DCHECK(gx[k] >= 0 && gx[k] < gw && gy[k] >= 0 && gy[k] < snap_positions(p.b, snapping));
+    for (int k = 0; k < 4; ++k) FFMIP_DCHECK(gx[k] >= 0 && gx[k] < gw && gy[k] >= 0 && gy[k] < gh);
 }
 
 }  // namespace
@@ -105,7 +111,8 @@ FFMFilter::FFMFilter(const MipMap& mip, const FilterOptions& opt)
     : mip_(mip), opt_(opt) {
     FFMIP_DCHECK(valid_M(opt.M));
     for (const auto& [a, b] : window_shapes(opt.M))
-        shapes_.push_back({a, b, 1.0 / a, 1.0 / b, double(a) / b, double(b) / a});
+        shapes_.push_back({a, b, snap_positions(a, opt.snapping), snap_positions(b, opt.snapping), 1.0 / a, 1.0 / b,
+                           double(a) / b, double(b) / a});
     FFMIP_DCHECK(shapes_.size() <= std::size(tables_));
     const Vec2 s0 = texel_scale(mip, 0);
     for (int l = 0; l < mip.levels(); ++l) {
@@ -129,36 +136,40 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     // Guard: a footprint with no extent on an axis has the extent of a tiny
     // one (which also keeps the ratios below normal numbers for floor_log2).
     const double du = std::max(box.hi_x - box.lo_x, 1e-9), dv = std::max(box.hi_y - box.lo_y, 1e-9);
+    // Locals, not members: the stores to best below could alias the vectors'
+    // storage for all the compiler knows, which made it reload them per level.
+    const Shape* shapes = shapes_.data();
+    const Vec2* level_scale = level_scale_.data();
     const int top = mip_.levels() - 1;
     const int last = static_cast<int>(shapes_.size()) - 1;
-    // shapes_[i] has a = 2^(i+1); floor(log2(a*) - 1) from the exponent alone.
+    // shapes[i] has a = 2^(i+1); floor(log2(a*) - 1) from the exponent alone.
     const int e = floor_log2(opt_.M * du / dv);
+    // The two candidates around a*: where a* is off the end of the shapes,
+    // the last one twice, and every comparison below then keeps the first.
     const int i0 = std::clamp((e >= 0 ? e / 2 : (e - 1) / 2) - 1, 0, last), i1 = std::min(i0 + 1, last);
-
-    const int n = i1 - i0 + 1;  // candidates: one where a* is off the end of the shapes
+    const Shape &s0 = shapes[i0], &s1 = shapes[i1];
 
     // Eq 11's level of each candidate, and its aspect error. a and b are powers
     // of two, so du / a is du * (1 / a) bit for bit and (a dv) / (b du) is
     // (a / b) (dv / du): two divisions serve every candidate.
     const double rho = dv / du, inv_rho = 1 / rho;
-    int level[2] = {0, 0};
-    double aspect[2] = {0, 0};
-    for (int k = 0; k < n; ++k) {
-        const Shape& sh = shapes_[i0 + k];
+    auto eq11_level = [&](const Shape& sh) {
         const double need = std::max(du * sh.inv_a, dv * sh.inv_b);
-        level[k] = need > 1 ? std::min(ceil_log2(need), top) : 0;
-        aspect[k] = std::max(sh.a_over_b * rho, sh.b_over_a * inv_rho);
-    }
-    auto choose = [&](int k, int l) {
-        FFMIP_DCHECK(k >= 0 && k < n && l >= 0 && l <= top);
-        best.shape = i0 + k;
-        best.a = shapes_[best.shape].a, best.b = shapes_[best.shape].b;
+        return need > 1 ? std::min(ceil_log2(need), top) : 0;
+    };
+    auto aspect = [&](const Shape& sh) { return std::max(sh.a_over_b * rho, sh.b_over_a * inv_rho); };
+    const int level0 = eq11_level(s0), level1 = eq11_level(s1);
+    // Whether the second candidate wins a choice between the two.
+    const bool second_nearer = aspect(s1) < aspect(s0);
+    auto choose = [&](int shape, int l) {
+        FFMIP_DCHECK(shape >= 0 && shape <= last && l >= 0 && l <= top);
+        best.shape = shape;
+        best.a = shapes[shape].a, best.b = shapes[shape].b;
         best.level = l;
     };
     if (!fit) {
-        int k = 0;
-        if (n == 2 && (level[1] < level[0] || (level[1] == level[0] && aspect[1] < aspect[0]))) k = 1;
-        choose(k, level[k]);
+        const bool second = level1 < level0 || (level1 == level0 && second_nearer);
+        choose(second ? i1 : i0, second ? level1 : level0);
         return true;
     }
     // The finest level at which a candidate's window holds the snapped corners;
@@ -168,29 +179,26 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     // to a texel, so an I window one level finer may hold the snapped corners.
     // Never two: the extent doubles a level down and is over a/2 at eq 11's.
     const int slack = opt_.snapping == Snapping::Integer ? 1 : 0;
-    for (int l = std::max(0, std::min(level[0], n == 2 ? level[1] : level[0]) - slack); l <= top; ++l) {
-        const Snapped s = snap(q0, level_scale_[l], opt_.snapping);
-        int k = -1;
-        for (int c = 0; c < n; ++c)
-            if (level[c] <= l + slack && fits(s, opt_.snapping, shapes_[i0 + c].a, shapes_[i0 + c].b) &&
-                (k < 0 || aspect[c] < aspect[k]))
-                k = c;
-        if (k >= 0) {
-            choose(k, l);
-            place(s, opt_.snapping, best);
+    for (int l = std::max(0, std::min(level0, level1) - slack); l <= top; ++l) {
+        const Snapped s = snap(q0, level_scale[l], opt_.snapping);
+        const bool ok0 = level0 <= l + slack && fits(s, s0.grid_w, s0.grid_h),
+                   ok1 = level1 <= l + slack && fits(s, s1.grid_w, s1.grid_h);
+        if (ok0 || ok1) {
+            const bool second = ok1 && (!ok0 || second_nearer);
+            choose(second ? i1 : i0, l);
+            const Shape& sh = second ? s1 : s0;
+            place(s, sh.grid_w, sh.grid_h, best);
             return true;
         }
     }
     // Neither fits even at the top level (a footprint of many texture periods,
     // or a needle whose snapped extent outgrows the bracketing shapes): any
     // other shape that holds it there, before giving up.
-    const Snapped s = snap(q0, level_scale_[top], opt_.snapping);
+    const Snapped s = snap(q0, level_scale[top], opt_.snapping);
     for (int c = 0; c <= last; ++c)
-        if (fits(s, opt_.snapping, shapes_[c].a, shapes_[c].b)) {
-            best.shape = c;
-            best.a = shapes_[c].a, best.b = shapes_[c].b;
-            best.level = top;
-            place(s, opt_.snapping, best);
+        if (fits(s, shapes[c].grid_w, shapes[c].grid_h)) {
+            choose(c, top);
+            place(s, shapes[c].grid_w, shapes[c].grid_h, best);
             return true;
         }
     best.shape = -1;

@@ -175,27 +175,31 @@ const WeightTable& FFMFilter::table(int shape) {
 }
 
 Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
-    // Built where a footprint is tested for thinness, else only if it collapses.
-    std::optional<Midline> midline;
     if (opt_.midline_width > 0) {
-        midline.emplace(at_level(q0, p.level));
-        if (midline->thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, *midline, FilterPath::FFMMidline);
+        const Midline midline(at_level(q0, p.level));
+        if (midline.thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, midline, FilterPath::FFMMidline);
     }
+    // Every corner in one texel (midpoint snapping): the quad collapses onto
+    // that texel's centre, and its midline or box mean is that texel, so it is
+    // read at once (common among magnified footprints).
+    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
+        Sample r;
+        r.level = static_cast<float>(p.level);
+        r.color = mip_.texel(p.level, p.x0, p.y0);
+        r.texels = 1;
+        r.path = FilterPath::FFMCollapsed;
+        return r;
+    }
+    return execute_window(p, q0);
+}
+
+Sample FFMFilter::execute_window(const Plan& p, const Quad& q0) {
     Sample r;
     r.level = static_cast<float>(p.level);
     // Corners snapped onto one grid row or column have no area, and take the
     // collapsed path at once, without split()'s areas: a needle narrower than
     // a texel of its level, as most collapsed footprints are, snaps so.
     const bool one_line = p.extent[0] == 0 || p.extent[1] == 0;
-    // Every corner in one texel (midpoint snapping): the quad collapses onto
-    // that texel's centre, and its midline or box mean is that texel, so it is
-    // read at once (common among magnified footprints).
-    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
-        r.color = mip_.texel(p.level, p.x0, p.y0);
-        r.texels = 1;
-        r.path = FilterPath::FFMCollapsed;
-        return r;
-    }
     int tri[2][3];
     const bool has_area = !one_line && split(p, tri);
     r.texels = opt_.M;
@@ -213,12 +217,18 @@ Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
     }
     // Snapping took all the area (or, with byte weights, rounded it away).
     if (opt_.collapsed == Collapsed::Box) return collapsed_box(mip_, p, opt_.snapping);
-    if (!midline) midline.emplace(at_level(q0, p.level));
-    return midline_mean(mip_, p.level, *midline, FilterPath::FFMCollapsed);
+    return midline_mean(mip_, p.level, Midline(at_level(q0, p.level)), FilterPath::FFMCollapsed);
 }
 
 void FFMFilter::prefetch_window(const Plan& p) const {
     const Level& lv = mip_.level(p.level);
+    // Every corner in one texel (midpoint snapping): that texel is all that
+    // execute() reads, unless the footprint is thin enough for its midline,
+    // which lies in that texel or next to it.
+    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
+        if (lv.holds(p.x0, p.y0, 1, 1)) prefetch(&lv.at(p.x0, p.y0));
+        return;
+    }
     if (lv.holds(p.x0, p.y0, p.a, p.b))
         for (int y = 0; y < p.b; ++y) {
             const Color4* row = &lv.at(p.x0, p.y0 + y);
