@@ -19,8 +19,9 @@ namespace ffmip {
 // ---- Segment walk ----------------------------------------------------------
 
 // Calls piece(i, j, a, b) for each part a->b of the segment p->q that lies in
-// one grid cell [i, i+1] x [j, j+1], in order from p to q. Zero-length parts
-// can occur where the segment touches a grid line; they carry no area.
+// one grid cell [i, i+1] x [j, j+1], in order from p to q, each part's a the
+// previous part's b (the same point, bit for bit). Zero-length parts can occur
+// where the segment touches a grid line; they carry no area.
 template <class Piece>
 void walk_segment(Vec2 p, Vec2 q, Piece&& piece) {
     int i = static_cast<int>(std::floor(p.x)), j = static_cast<int>(std::floor(p.y));

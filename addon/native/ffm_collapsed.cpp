@@ -71,9 +71,14 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, FilterPath path)
     const double inv_length2 = 1 / m.length2;
     WeightedMean mean(anchor);
     r.texels = 0;
+    // The pieces' ends as parameters along the midline, 0 at from, 1 at to. A
+    // piece starts where the one before it ended (walk_segment), at the same
+    // point, so its start's parameter is the one computed for that end.
+    double t_end = dot(from - from, d) * inv_length2;
     walk_segment(from, to, [&](int i, int j, Vec2 s, Vec2 e) {
-        // The piece's ends as parameters along the midline, 0 at from, 1 at to.
-        const double t0 = dot(s - from, d) * inv_length2, t1 = dot(e - from, d) * inv_length2;
+        FFMIP_DCHECK(dot(s - from, d) * inv_length2 == t_end);
+        const double t0 = t_end, t1 = dot(e - from, d) * inv_length2;
+        t_end = t1;
         const double w = (t1 - t0) * (w_from + (w_to - w_from) * (0.5 * (t0 + t1)));
         ++r.texels;
         if (!(w > 0)) return;
