@@ -10,11 +10,11 @@
 //
 // The implementation is in parts, one concept a file:
 //   ffm_plan.cpp       the plan: level, table shape and snapped corners
-//   ffm_window.cpp     the window and its tables: triangle split, eq 13, prefetch
+//   ffm_window.cpp     the window and its tables: triangle split, eq 13
 //   ffm_collapsed.cpp  footprints the tables cannot resolve: midline and box means
 //   ffm_adaptive.cpp   the paper's section 3 policy, two windows included
 //   ffm_exact.cpp      exact coverage of the unsnapped quad at FFM's level
-// with what they share in ffm_internal.h.
+// with what they share in ffm_internal.h (the window prefetch among it).
 #pragma once
 
 #include <atomic>

@@ -11,6 +11,28 @@
 #include "ffm.h"
 #include "sampling.h"
 
+namespace ffmip::FFMIP_ISA_NS {
+
+// Inline: prepare() and prepare_adaptive() call it for every pixel.
+inline void FFMFilter::prefetch_window(const Plan& p) const {
+    const Level& lv = mip_.level(p.level);
+    // Every corner in one texel (midpoint snapping): that texel is all that
+    // execute() reads, unless the footprint is thin enough for its midline,
+    // which lies in that texel or next to it.
+    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
+        if (lv.holds(p.x0, p.y0, 1, 1)) prefetch(&lv.at(p.x0, p.y0));
+        return;
+    }
+    if (lv.holds(p.x0, p.y0, p.a, p.b))
+        for (int y = 0; y < p.b; ++y) {
+            const Color4* row = &lv.at(p.x0, p.y0 + y);
+            prefetch(row);
+            prefetch(row + p.a - 1);
+        }
+}
+
+}  // namespace ffmip::FFMIP_ISA_NS
+
 namespace ffmip::FFMIP_ISA_NS::ffm {
 
 // Texel (x, y) of the window of level l whose lower-left is (x0, y0): read in

@@ -220,30 +220,14 @@ Sample FFMFilter::execute_window(const Plan& p, const Quad& q0) {
     return midline_mean(mip_, p.level, Midline(at_level(q0, p.level)), FilterPath::FFMCollapsed);
 }
 
-void FFMFilter::prefetch_window(const Plan& p) const {
-    const Level& lv = mip_.level(p.level);
-    // Every corner in one texel (midpoint snapping): that texel is all that
-    // execute() reads, unless the footprint is thin enough for its midline,
-    // which lies in that texel or next to it.
-    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
-        if (lv.holds(p.x0, p.y0, 1, 1)) prefetch(&lv.at(p.x0, p.y0));
-        return;
-    }
-    if (lv.holds(p.x0, p.y0, p.a, p.b))
-        for (int y = 0; y < p.b; ++y) {
-            const Color4* row = &lv.at(p.x0, p.y0 + y);
-            prefetch(row);
-            prefetch(row + p.a - 1);
-        }
-}
-
 void FFMFilter::prepare(Pending& next) const {
     next.q0 = to_level0(mip_, next.fp.uv);
     next.planned = plan(next.q0, true, next.plan);
     if (next.planned) prefetch_window(next.plan);
 }
 
-Sample FFMFilter::finish(const Pending& pending) {
+// Flattened: execute() and the fallback inline here, execute_window() not.
+__attribute__((flatten)) Sample FFMFilter::finish(const Pending& pending) {
     return pending.planned ? execute(pending.plan, pending.q0) : level_fallback(mip_, pending.fp);
 }
 
