@@ -29,12 +29,19 @@ namespace {
 template <class Weight>
 bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&& weight, Color4& color,
                  int32_t& covered) {
-    int first = 0;
-    while (first < w * h && !(weight(first % w, first / w) > 0)) ++first;
-    if (first == w * h) return false;
+    // The first positive weight in row-major order, at (fx, fy); by rows and
+    // columns, as the sum runs, without a division per texel.
+    int fx = 0, fy = 0;
+    auto find_first = [&] {
+        for (fy = 0; fy < h; ++fy)
+            for (fx = 0; fx < w; ++fx)
+                if (weight(fx, fy) > 0) return true;
+        return false;
+    };
+    if (!find_first()) return false;
     auto weigh = [&](auto&& texel) {
-        WeightedMean mean(texel(first % w, first / w));
-        for (int y = first / w; y < h; ++y)
+        WeightedMean mean(texel(fx, fy));
+        for (int y = fy; y < h; ++y)
             for (int x = 0; x < w; ++x) {
                 const float c = weight(x, y);
                 if (!(c > 0)) continue;
