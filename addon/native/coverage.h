@@ -94,9 +94,11 @@ class CoverageGrid {
     CoverageGrid& operator=(const CoverageGrid&) = delete;
 
     // Adds a closed polygon of n vertices; orientation does not matter.
-    void add_polygon(const Vec2* v, int n) {
+    void add_polygon(const Vec2* v, int n) { add_polygon(v, n, signed_area2(v, n)); }
+    // The same, for a polygon whose signed_area2(v, n) is area2, known already.
+    void add_polygon(const Vec2* v, int n, double area2) {
         // A counter-clockwise loop accumulates negative coverage with this rule.
-        const double sign = signed_area2(v, n) > 0 ? -1.0 : 1.0;
+        const double sign = area2 > 0 ? -1.0 : 1.0;
         for (int k = 0; k < n; ++k) add_edge(v[k], v[(k + 1) % n], sign);
     }
 
@@ -150,7 +152,8 @@ struct QuadRegion {
     int loops = 0;
     int count[2] = {0, 0};
     Vec2 v[2][4];
-    double area = 0;  // total, positive
+    double area2[2] = {0, 0};  // each loop's signed_area2
+    double area = 0;           // total, positive
 
     // No area to integrate: none, or less than 1e-9 of the squared extent. The
     // exact integral is a sum of edge terms as large as the extent squared;
@@ -191,7 +194,11 @@ inline QuadRegion quad_region(const Quad& q) {
         r.count[0] = 4;
         for (int k = 0; k < 4; ++k) r.v[0][k] = p[k];
     }
-    for (int l = 0; l < r.loops; ++l) r.area += polygon_area(r.v[l], r.count[l]);
+    // polygon_area of each loop, from its signed area kept for add_polygon.
+    for (int l = 0; l < r.loops; ++l) {
+        r.area2[l] = signed_area2(r.v[l], r.count[l]);
+        r.area += 0.5 * std::fabs(r.area2[l]);
+    }
     return r;
 }
 

@@ -77,7 +77,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     if (static_cast<int64_t>(w) * h > 4096) return level_fallback(mip_, fp);
 
     CoverageGrid grid(x0, y0, w, h);
-    for (int l = 0; l < region.loops; ++l) grid.add_polygon(region.v[l], region.count[l]);
+    for (int l = 0; l < region.loops; ++l) grid.add_polygon(region.v[l], region.count[l], region.area2[l]);
     grid.finish();
 
     Sample r;
