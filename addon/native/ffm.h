@@ -10,11 +10,11 @@
 //
 // The implementation is in parts, one concept a file:
 //   ffm_plan.cpp       the plan: level, table shape and snapped corners
-//   ffm_window.cpp     the window and its tables: triangle split, eq 13, prefetch
+//   ffm_window.cpp     the window and its tables: triangle split, eq 13
 //   ffm_collapsed.cpp  footprints the tables cannot resolve: midline and box means
 //   ffm_adaptive.cpp   the paper's section 3 policy, two windows included
 //   ffm_exact.cpp      exact coverage of the unsnapped quad at FFM's level
-// with what they share in ffm_internal.h.
+// with what they share in ffm_internal.h (the window prefetch among it).
 #pragma once
 
 #include <atomic>
@@ -89,15 +89,20 @@ class FFMFilter {
     // Filters the planned window with table weights, or along the midline of
     // q0 (the unsnapped quad in level-0 texels) where it is collapsed or thin.
     Sample execute(const Plan& p, const Quad& q0);
+    // execute()'s table lookup and collapsed path, apart from its cheap early
+    // exits so that they do not pay for its registers.
+    __attribute__((noinline)) Sample execute_window(const Plan& p, const Quad& q0);
     const WeightTable& table(int shape);
     // q0 (level-0 texels) in the texels of level l.
     Quad at_level(const Quad& q0, int l) const { return q0.scaled(level_scale_[l].x, level_scale_[l].y); }
 
     const MipMap& mip_;
     const FilterOptions& opt_;
-    // A table shape a x b (powers of two) and the exact factors plan() uses.
+    // A table shape a x b (powers of two), its snap positions along u and v
+    // for the batch's snapping, and the exact factors plan() uses.
     struct Shape {
         int a, b;
+        int grid_w, grid_h;
         double inv_a, inv_b, a_over_b, b_over_a;
     };
     std::vector<Shape> shapes_;
