@@ -10,6 +10,7 @@
 #include "parallel.h"
 #include "ffm.h"
 #include "sampling.h"
+#include "simd.h"
 
 #include "isa_begin.h"
 
@@ -47,6 +48,32 @@ inline void store(const FilterOutput& o, int C, int64_t k, const Sample& s) {
     o.path[k] = static_cast<uint8_t>(s.path);
 }
 
+// Pixels whose footprints are set up together, in lanes (footprint.h's
+// make_footprints): a multiple of every copy's simd::kDoubleLanes.
+constexpr int kBlock = 8;
+constexpr int kLanes = simd::kDoubleLanes;
+static_assert(kBlock % kLanes == 0, "a block is whole lane groups");
+
+// The footprints of a block of a chunk's pixels. Value-initialized, so lanes
+// past a chunk's end read finite corners (those of earlier pixels or zeros).
+struct FootprintBlock {
+    Footprint fp[kBlock];
+    bool valid[kBlock] = {};
+    int count = 0;  // pixels in the block
+
+    // Pixels k up to kBlock and end, with prefetches for those kPrefetchAhead
+    // further on (batch of n).
+    void fill(const MipMap& mip, const double* quads, int64_t k, int64_t end, int64_t n) {
+        count = static_cast<int>(std::min<int64_t>(kBlock, end - k));
+        // The corners stream in at 64 bytes a pixel, and the hardware's own
+        // prefetching did not keep up: the cheap modes waited on them.
+        for (int64_t a = k + kPrefetchAhead; a < std::min(k + count + kPrefetchAhead, n); ++a)
+            prefetch(quads + 8 * a);
+        for (int g = 0; g < count; g += kLanes)
+            make_footprints<kLanes>(mip, quads + 8 * (k + g), std::min(kLanes, count - g), fp + g, valid + g);
+    }
+};
+
 // Runs sample(fp) over the batch: the mode is dispatched once per batch, so
 // each mode's loop is compiled with its filter inlined.
 template <class SampleFn>
@@ -58,22 +85,22 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int64_t chunk,
         // output pointers.
         const int C = mip.channels();
         const FilterOutput o = out;
-        for (int64_t k = begin; k < end; ++k) {
-            // The corners stream in at 64 bytes a pixel, and the hardware's own
-            // prefetching did not keep up: the cheap modes waited on them.
-            if (k + kPrefetchAhead < n) prefetch(quads + 8 * (k + kPrefetchAhead));
-            Footprint fp;
-            // Built in place (no copy of a returned Sample, whose fields a
-            // copy would read back in wider loads than the filter stored
-            // them with: a store-forwarding stall). Sample{}: Invalid,
-            // colour 0, level 0, no texels.
-            const Sample s = make_footprint(mip, quads + 8 * k, fp) ? sample(fp) : Sample{};
-            store(o, C, k, s);
+        FootprintBlock block;
+        for (int64_t k = begin; k < end; k += kBlock) {
+            block.fill(mip, quads, k, end, n);
+            for (int i = 0; i < block.count; ++i) {
+                // Built in place (no copy of a returned Sample, whose fields a
+                // copy would read back in wider loads than the filter stored
+                // them with: a store-forwarding stall). Sample{}: Invalid,
+                // colour 0, level 0, no texels.
+                const Sample s = block.valid[i] ? sample(block.fp[i]) : Sample{};
+                store(o, C, k + i, s);
+            }
         }
     });
 }
 
-// run_batch for a filter in two steps: prepare(pending), once make_footprint
+// run_batch for a filter in two steps: prepare(pending), once the block set-up
 // has filled pending.fp, for each pixel one ahead of finish(pending), so that
 // what the next pixel reads is on its way from memory while this one is
 // finished. (Looking further ahead gained nothing more.)
@@ -85,17 +112,53 @@ void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int thre
         const FilterOutput o = out;
         Pending pending[2];
         bool valid[2];
+        FootprintBlock block;
+        int64_t block_begin = begin;
+        block.fill(mip, quads, begin, end, n);
+        // Called for k = begin, begin + 1, ... in turn.
         auto start = [&](int64_t k) {
+            if (k - block_begin == kBlock) block_begin = k, block.fill(mip, quads, k, end, n);
             Pending& next = pending[k & 1];
-            valid[k & 1] = make_footprint(mip, quads + 8 * k, next.fp);
-            if (valid[k & 1]) prepare(next);
+            valid[k & 1] = block.valid[k - block_begin];
+            if (valid[k & 1]) next.fp = block.fp[k - block_begin], prepare(next);
         };
         start(begin);
         for (int64_t k = begin; k < end; ++k) {
-            if (k + kPrefetchAhead < n) prefetch(quads + 8 * (k + kPrefetchAhead));
             if (k + 1 < end) start(k + 1);
             const Sample s = valid[k & 1] ? finish(pending[k & 1]) : Sample{};
             store(o, C, k, s);
+        }
+    });
+}
+
+// A block filter (sampling.h's plan_*, prefetch_*, finish_*) over the batch:
+// plan(fp, plan) works out a block's texel addresses in lanes, prefetch(plan)
+// asks for one pixel's texels and finish(plan) filters it. Each block is
+// planned and its texels asked for while the one before it is finished.
+template <class Plan, class PlanBlock, class Prefetch, class Finish>
+void run_blocks(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
+                PlanBlock&& plan_block, Prefetch&& prefetch_plan, Finish&& finish) {
+    parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
+        const int C = mip.channels();
+        const FilterOutput o = out;
+        struct Planned {
+            FootprintBlock fps;
+            Plan plan[kBlock];
+        } blocks[2] = {};
+        auto start = [&](Planned& b, int64_t k) {
+            b.fps.fill(mip, quads, k, end, n);
+            plan_block(b.fps.fp, b.plan);
+            for (int i = 0; i < b.fps.count; ++i)
+                if (b.fps.valid[i]) prefetch_plan(b.plan[i]);
+        };
+        start(blocks[0], begin);
+        for (int64_t k = begin, j = 0; k < end; k += kBlock, j ^= 1) {
+            if (k + kBlock < end) start(blocks[j ^ 1], k + kBlock);
+            const Planned& b = blocks[j];
+            for (int i = 0; i < b.fps.count; ++i) {
+                const Sample s = b.fps.valid[i] ? finish(b.plan[i]) : Sample{};
+                store(o, C, k + i, s);
+            }
         }
     });
 }
@@ -116,12 +179,22 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
     const int threads = batch_workers(n, opt.mode, opt.threads);
     auto run = [&](auto&& sample) { run_batch(mip, quads, n, chunk_pixels(opt), threads, out, sample); };
     switch (opt.mode) {
-        case Mode::Nearest: return run([&](const Footprint& fp) { return sample_nearest(mip, fp); });
-        case Mode::Bilinear: return run([&](const Footprint& fp) { return sample_bilinear(mip, fp); });
+        case Mode::Nearest:
+            return run_blocks<NearestPlan>(
+                mip, quads, n, threads, out, [&](const Footprint* fp, NearestPlan* p) { plan_nearest<kBlock>(mip, fp, p); },
+                [](const NearestPlan&) {}, [&](const NearestPlan& p) { return finish_nearest(mip, p); });
+        case Mode::Bilinear:
+            return run_blocks<BilinearCell>(
+                mip, quads, n, threads, out,
+                [&](const Footprint* fp, BilinearCell* p) { plan_bilinear<kBlock>(mip, fp, p); },
+                [&](const BilinearCell& p) { prefetch_cell(mip.level(0), p); },
+                [&](const BilinearCell& p) { return finish_bilinear(mip, p); });
         case Mode::Trilinear:
-            return run_batch_ahead<TrilinearPending>(
-                mip, quads, n, threads, out, [&](TrilinearPending& p) { prepare_trilinear(mip, p); },
-                [&](const TrilinearPending& p) { return finish_trilinear(mip, p); });
+            return run_blocks<TrilinearPlan>(
+                mip, quads, n, threads, out,
+                [&](const Footprint* fp, TrilinearPlan* p) { plan_trilinear<kBlock>(mip, fp, p); },
+                [&](const TrilinearPlan& p) { prefetch_trilinear(mip, p); },
+                [&](const TrilinearPlan& p) { return finish_trilinear(mip, p); });
         case Mode::FootprintAssembly:
             return run([&](const Footprint& fp) { return sample_footprint_assembly(mip, fp, opt.fa_max_probes); });
         case Mode::FFM:
@@ -147,9 +220,10 @@ void paper_premise_batch(const MipMap& mip, const double* quads, int64_t n, int 
     FFMFilter ffm(mip, opt);
     // The FFM plan per pixel: FFM's share of work per worker.
     parallel_for(n, kChunk, batch_workers(n, Mode::FFM, threads), [&](int64_t begin, int64_t end) {
-        for (int64_t k = begin; k < end; ++k) {
-            Footprint fp;
-            result[k] = make_footprint(mip, quads + 8 * k, fp) ? ffm.paper_premise(fp) : 2;
+        FootprintBlock block;
+        for (int64_t k = begin; k < end; k += kBlock) {
+            block.fill(mip, quads, k, end, n);
+            for (int i = 0; i < block.count; ++i) result[k + i] = block.valid[i] ? ffm.paper_premise(block.fp[i]) : 2;
         }
     });
 }

@@ -9,6 +9,7 @@
 
 #include "isa.h"
 #include "mipmap.h"
+#include "simd.h"
 #include "vec2.h"
 
 namespace ffmip::FFMIP_ISA_NS {
@@ -83,6 +84,98 @@ inline double period_shift(double lo, Wrap wrap) {
 // from its lowest corner, where make_footprint's shift leaves it.
 inline Vec2 period_reduced(const MipMap& mip, Vec2 p) {
     return {p.x - period_shift(p.x, mip.wrap_u()), p.y - period_shift(p.y, mip.wrap_v())};
+}
+
+// period_shift on N lanes.
+template <int N>
+FFMIP_LANES_INLINE simd::Vec<double, N> period_shift(const simd::Vec<double, N>& lo, Wrap wrap) {
+    switch (wrap) {
+        case Wrap::Repeat: return simd::floor<N>(lo);
+        case Wrap::Mirror: return 2 * simd::floor<N>(0.5 * lo);
+        case Wrap::Clamp:
+        case Wrap::Black: break;
+    }
+    return simd::splat<N>(0.0);
+}
+
+// The corners of N quads, structure of arrays: lane i of x[k] and y[k] holds
+// corner k of quad i.
+template <int N>
+struct QuadLanes {
+    simd::Vec<double, N> x[4], y[4];
+};
+
+// Quads i < count (count in [1, N]) from quads + 8 i, 8 doubles each as a Quad
+// (and so a Footprint) holds them; the lanes beyond repeat the last one.
+template <int N>
+FFMIP_LANES_INLINE QuadLanes<N> load_quads(const double* quads, int count) {
+    QuadLanes<N> q;
+    for (int i = 0; i < N; ++i) {
+        const double* c = quads + 8 * std::min(i, count - 1);
+        for (int k = 0; k < 4; ++k) q.x[k][i] = c[2 * k], q.y[k][i] = c[2 * k + 1];
+    }
+    return q;
+}
+
+// Points of N pixels in lanes.
+template <int N>
+struct Vec2Lanes {
+    simd::Vec<double, N> x, y;
+};
+
+// Footprint::center() of N quads in lanes, the same bits in each: the same
+// terms and tests, the division and the corner mean on every lane, and the
+// crossing test choosing between them.
+template <int N>
+FFMIP_LANES_INLINE Vec2Lanes<N> centers(const QuadLanes<N>& q) {
+    using D = simd::Vec<double, N>;
+    const D d1x = q.x[2] - q.x[0], d1y = q.y[2] - q.y[0], d2x = q.x[3] - q.x[1], d2y = q.y[3] - q.y[1];
+    const D ex = q.x[1] - q.x[0], ey = q.y[1] - q.y[0];
+    const D den = d1x * d2y - d1y * d2x, tn = ex * d2y - ey * d2x, sn = ex * d1y - ey * d1x;
+    const simd::Mask<N> parallel = den * den <= 1e-24 * ((d1x * d1x + d1y * d1y) * (d2x * d2x + d2y * d2y));
+    const simd::Mask<N> inside_pos = (tn > 0) & (tn < den) & (sn > 0) & (sn < den);
+    const simd::Mask<N> inside_neg = (tn < 0) & (tn > den) & (sn < 0) & (sn > den);
+    const simd::Mask<N> crosses = ~parallel & ((den > 0) ? inside_pos : inside_neg);
+    const D t = tn / den;
+    const D mean_x = mean4(q.x[0], q.x[1], q.x[2], q.x[3]), mean_y = mean4(q.y[0], q.y[1], q.y[2], q.y[3]);
+    return {crosses ? q.x[0] + d1x * t : mean_x, crosses ? q.y[0] + d1y * t : mean_y};
+}
+
+// make_footprint for quads i < count (count in [1, N]) at corners + 8 i, on N
+// lanes: valid[i] and fp[i] are what make_footprint gives quad i, the same
+// bits; an invalid one's fp[i] is all zeros (block code reads it in a lane).
+template <int N>
+FFMIP_LANES_INLINE void make_footprints(const MipMap& mip, const double* corners, int count, Footprint* fp,
+                                        bool* valid) {
+    using D = simd::Vec<double, N>;
+    QuadLanes<N> q = load_quads<N>(corners, count);
+    const D limit = simd::splat<N>(mip.uv_limit());
+    simd::Mask<N> within = simd::abs<N>(q.x[0]) <= limit;
+    for (int k = 0; k < 4; ++k) within &= (simd::abs<N>(q.x[k]) <= limit) & (simd::abs<N>(q.y[k]) <= limit);
+    // The shift as make_footprint's (its reasons there). The minima may differ
+    // from Quad::bounds() in the sign of a zero, which the shift and + 0.0
+    // leave without effect.
+    const D lo_x = simd::min<N>(simd::min<N>(q.x[0], q.x[1]), simd::min<N>(q.x[2], q.x[3]));
+    const D lo_y = simd::min<N>(simd::min<N>(q.y[0], q.y[1]), simd::min<N>(q.y[2], q.y[3]));
+    const D su = period_shift<N>(lo_x, mip.wrap_u()), sv = period_shift<N>(lo_y, mip.wrap_v());
+    const D zero = simd::splat<N>(0.0);
+    for (int k = 0; k < 4; ++k) q.x[k] = (q.x[k] - su) + zero, q.y[k] = (q.y[k] - sv) + zero;
+    // NaN lanes (invalid) fall to the search, which they never reach.
+    const simd::Vec<int64_t, N> code = canonical_start<N>(q.x, q.y);
+    for (int i = 0; i < count; ++i) {
+        valid[i] = within[i] != 0;
+        Quad& out = fp[i].uv;
+        if (!valid[i]) {
+            out = Quad{};
+        } else if (code[i] >= 0) {
+            const int start = static_cast<int>(code[i] & 3), step = code[i] & 4 ? 3 : 1;
+            for (int k = 0, c = start; k < 4; ++k, c = (c + step) & 3) out.p[k] = {q.x[c][i], q.y[c][i]};
+        } else {
+            Quad shifted;
+            for (int k = 0; k < 4; ++k) shifted.p[k] = {q.x[k][i], q.y[k][i]};
+            out = canonical(shifted);
+        }
+    }
 }
 
 // Fills fp from 8 doubles (4 corners, u then v); false where a corner is not

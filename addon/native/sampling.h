@@ -10,6 +10,7 @@
 #include "isa.h"
 #include "sample.h"
 #include "log2.h"
+#include "simd.h"
 
 namespace ffmip::FFMIP_ISA_NS {
 
@@ -39,10 +40,22 @@ inline BilinearCell bilinear_cell(const Level& lv, Vec2 uv) {
     return {static_cast<int>(fx), static_cast<int>(fy), static_cast<float>(x - fx), static_cast<float>(y - fy)};
 }
 
-// Bilinear interpolation of level l at a UV point; adds its fetches to texels.
-inline Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
-    const Level& lv = mip.level(l);
-    const BilinearCell cell = bilinear_cell(lv, uv);
+// bilinear_cell for N points in lanes, in levels width w and height h (per
+// lane, in texels): cell[i] is lane i's, the same bits.
+template <int N>
+FFMIP_LANES_INLINE void bilinear_cells(const simd::Vec<double, N>& w, const simd::Vec<double, N>& h,
+                                       const Vec2Lanes<N>& uv, BilinearCell* cell) {
+    const simd::Vec<double, N> x = uv.x * w - 0.5, y = uv.y * h - 0.5;
+    const simd::Vec<double, N> fx = simd::floor<N>(x), fy = simd::floor<N>(y);
+    const simd::Vec<int32_t, N> i0 = __builtin_convertvector(fx, simd::Vec<int32_t, N>);
+    const simd::Vec<int32_t, N> j0 = __builtin_convertvector(fy, simd::Vec<int32_t, N>);
+    const simd::Vec<float, N> tx = __builtin_convertvector(x - fx, simd::Vec<float, N>);
+    const simd::Vec<float, N> ty = __builtin_convertvector(y - fy, simd::Vec<float, N>);
+    for (int i = 0; i < N; ++i) cell[i] = {i0[i], j0[i], tx[i], ty[i]};
+}
+
+// Bilinear interpolation of level lv over its cell; adds its fetches to texels.
+inline Color4 bilinear_in(const MipMap& mip, const Level& lv, const BilinearCell& cell, int32_t& texels) {
     const int i0 = cell.i0, j0 = cell.j0;
     const float tx = cell.tx, ty = cell.ty;
     texels += 4;
@@ -61,6 +74,12 @@ inline Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
     return lerp(bottom, top, ty);
 }
 
+// Bilinear interpolation of level l at a UV point; adds its fetches to texels.
+inline Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
+    const Level& lv = mip.level(l);
+    return bilinear_in(mip, lv, bilinear_cell(lv, uv), texels);
+}
+
 // Trilinear's level (eqs 4-5): log2 of the longer derivative in level-0
 // texels, clamped to the pyramid; 0 for magnified and zero-size footprints.
 inline double trilinear_lambda(const MipMap& mip, const Footprint& fp) {
@@ -72,24 +91,21 @@ inline double trilinear_lambda(const MipMap& mip, const Footprint& fp) {
     return std::min(0.5 * log2_fast(q2), static_cast<double>(mip.levels() - 1));
 }
 
-// Trilinear: bilinear in floor(lambda) and the next level, lerp by the fraction.
-inline Color4 trilinear_at(const MipMap& mip, double lambda, Vec2 uv, int32_t& texels) {
+// Trilinear's blend: bilinear(l, 0) in l = floor(lambda) and bilinear(l + 1, 1)
+// in the next level, lerp by the fraction; the next level read only where
+// lambda has a fraction and that level exists.
+template <class Bilinear>
+inline Color4 trilinear_blend(const MipMap& mip, double lambda, Bilinear&& bilinear) {
     const int l = static_cast<int>(lambda);  // lambda >= 0: truncation is floor
     const float f = static_cast<float>(lambda - l);
-    const Color4 fine = bilinear_at(mip, l, uv, texels);
+    const Color4 fine = bilinear(l, 0);
     if (f == 0.f || l + 1 >= mip.levels()) return fine;
-    return lerp(fine, bilinear_at(mip, l + 1, uv, texels), f);
+    return lerp(fine, bilinear(l + 1, 1), f);
 }
 
-inline Sample sample_nearest(const MipMap& mip, const Footprint& fp) {
-    const Vec2 s = texel_scale(mip, 0);
-    // floor puts a centre on a texel boundary in the texel to its right and top.
-    Sample r;
-    const Vec2 c = fp.center();
-    r.color = mip.texel(0, static_cast<int>(std::floor(c.x * s.x)), static_cast<int>(std::floor(c.y * s.y)));
-    r.texels = 1;
-    r.path = FilterPath::Nearest;
-    return r;
+// Trilinear: bilinear in floor(lambda) and the next level, lerp by the fraction.
+inline Color4 trilinear_at(const MipMap& mip, double lambda, Vec2 uv, int32_t& texels) {
+    return trilinear_blend(mip, lambda, [&](int l, int) { return bilinear_at(mip, l, uv, texels); });
 }
 
 inline Sample sample_bilinear(const MipMap& mip, const Footprint& fp) {
@@ -114,17 +130,19 @@ inline Sample sample_trilinear(const MipMap& mip, const Footprint& fp) {
 
 // ---- Trilinear in two steps, for a batch that asks for texels ahead ----------
 
-// Asks the memory system for the four texels bilinear_at reads at uv in level
-// l, where they lie inside the level (the wrapped ones at an edge are left to
-// the lookup).
-inline void prefetch_bilinear(const MipMap& mip, int l, Vec2 uv) {
-    const Level& lv = mip.level(l);
-    const BilinearCell cell = bilinear_cell(lv, uv);
+// Asks the memory system for the four texels of a cell of level lv, where they
+// lie inside the level (the wrapped ones at an edge are left to the lookup);
+// prefetch_bilinear: those bilinear_at reads at uv in level l.
+inline void prefetch_cell(const Level& lv, const BilinearCell& cell) {
     if (cell.inside(lv)) {
         const Color4* row0 = &lv.at(cell.i0, cell.j0);
         // A pair of texels (32 bytes) straddles two cache lines one time in four.
         prefetch(row0), prefetch(row0 + 1), prefetch(row0 + lv.width), prefetch(row0 + lv.width + 1);
     }
+}
+inline void prefetch_bilinear(const MipMap& mip, int l, Vec2 uv) {
+    const Level& lv = mip.level(l);
+    prefetch_cell(lv, bilinear_cell(lv, uv));
 }
 
 // prepare_trilinear() plans a pixel (its TrilinearPending, sample.h) and asks
@@ -140,6 +158,132 @@ inline void prepare_trilinear(const MipMap& mip, TrilinearPending& p) {
 
 inline Sample finish_trilinear(const MipMap& mip, const TrilinearPending& p) {
     return trilinear_sample(mip, p.lambda, p.uv);
+}
+
+// ---- Nearest, bilinear and trilinear on blocks of pixels ---------------------
+//
+// plan_*<N>() works out N pixels' texel addresses in lanes (N a multiple of
+// the copy's simd::kDoubleLanes: footprints fp[0..N), as make_footprints
+// leaves them, any finite ones in lanes whose pixels are invalid or past the
+// batch's end), prefetch_*() asks for a pixel's texels, and finish_*() filters
+// it: for bilinear and trilinear the same bits as sample_bilinear and
+// sample_trilinear per pixel.
+
+// fp[0..N) in lanes (footprints hold their corners as the quads do).
+template <int N>
+FFMIP_LANES_INLINE QuadLanes<N> footprint_lanes(const Footprint* fp) {
+    static_assert(sizeof(Footprint) == 8 * sizeof(double), "a footprint is its 8 corner coordinates");
+    return load_quads<N>(&fp[0].uv.p[0].x, N);
+}
+
+// Width and height, in texels, of level l[i] in lane i.
+template <int N>
+FFMIP_LANES_INLINE void level_sizes(const MipMap& mip, const simd::Vec<int32_t, N>& l, simd::Vec<double, N>& w,
+                                    simd::Vec<double, N>& h) {
+    for (int i = 0; i < N; ++i) {
+        const Level& lv = mip.level(l[i]);
+        w[i] = lv.width, h[i] = lv.height;
+    }
+}
+
+// Nearest: the level-0 texel the pixel's centre lies in (floor puts a centre
+// on a texel boundary in the texel to its right and top).
+struct NearestPlan {
+    int i, j;
+};
+
+template <int N>
+FFMIP_LANES_INLINE void plan_nearest(const MipMap& mip, const Footprint* fp, NearestPlan* plan) {
+    for (int g = 0; g < N; g += simd::kDoubleLanes) {
+        constexpr int L = simd::kDoubleLanes;
+        const Vec2 s = texel_scale(mip, 0);
+        const Vec2Lanes<L> c = centers<L>(footprint_lanes<L>(fp + g));
+        const simd::Vec<int32_t, L> i = __builtin_convertvector(simd::floor<L>(c.x * s.x), simd::Vec<int32_t, L>);
+        const simd::Vec<int32_t, L> j = __builtin_convertvector(simd::floor<L>(c.y * s.y), simd::Vec<int32_t, L>);
+        for (int k = 0; k < L; ++k) plan[g + k] = {i[k], j[k]};
+    }
+}
+
+inline Sample finish_nearest(const MipMap& mip, const NearestPlan& p) {
+    Sample r;
+    r.color = mip.texel(0, p.i, p.j);
+    r.texels = 1;
+    r.path = FilterPath::Nearest;
+    return r;
+}
+
+template <int N>
+FFMIP_LANES_INLINE void plan_bilinear(const MipMap& mip, const Footprint* fp, BilinearCell* plan) {
+    for (int g = 0; g < N; g += simd::kDoubleLanes) {
+        constexpr int L = simd::kDoubleLanes;
+        const Vec2 s = texel_scale(mip, 0);
+        bilinear_cells<L>(simd::splat<L>(s.x), simd::splat<L>(s.y), centers<L>(footprint_lanes<L>(fp + g)), plan + g);
+    }
+}
+
+inline Sample finish_bilinear(const MipMap& mip, const BilinearCell& cell) {
+    Sample r;
+    r.color = bilinear_in(mip, mip.level(0), cell, r.texels);
+    r.path = FilterPath::Bilinear;
+    return r;
+}
+
+// trilinear_lambda of N footprints in lanes.
+template <int N>
+FFMIP_LANES_INLINE simd::Vec<double, N> trilinear_lambdas(const MipMap& mip, const QuadLanes<N>& q) {
+    using D = simd::Vec<double, N>;
+    const Vec2 s = texel_scale(mip, 0);
+    const D r1x = ((q.x[1] - q.x[0]) + (q.x[2] - q.x[3])) * 0.5, r1y = ((q.y[1] - q.y[0]) + (q.y[2] - q.y[3])) * 0.5;
+    const D r2x = ((q.x[3] - q.x[0]) + (q.x[2] - q.x[1])) * 0.5, r2y = ((q.y[3] - q.y[0]) + (q.y[2] - q.y[1])) * 0.5;
+    const D ax = r1x * s.x, ay = r1y * s.y, bx = r2x * s.x, by = r2y * s.y;
+    const D q2 = simd::max<N>(ax * ax + ay * ay, bx * bx + by * by);
+    const D lambda = simd::min<N>(0.5 * log2_fast<N>(q2), simd::splat<N>(static_cast<double>(mip.levels() - 1)));
+    return q2 > 1 ? lambda : simd::splat<N>(0.0);
+}
+
+// A pixel's trilinear level and its cells in the two levels it blends.
+struct TrilinearPlan {
+    double lambda;
+    // At floor(lambda) and the next level (clamped to the pyramid: read only
+    // where lambda has a fraction and that level exists).
+    BilinearCell cell[2];
+};
+
+template <int N>
+FFMIP_LANES_INLINE void plan_trilinear(const MipMap& mip, const Footprint* fp, TrilinearPlan* plan) {
+    constexpr int L = simd::kDoubleLanes;
+    for (int g = 0; g < N; g += L) {
+        const QuadLanes<L> q = footprint_lanes<L>(fp + g);
+        const simd::Vec<double, L> lambda = trilinear_lambdas<L>(mip, q);
+        const Vec2Lanes<L> uv = centers<L>(q);
+        // lambda >= 0: truncation is floor.
+        const simd::Vec<int32_t, L> l = __builtin_convertvector(lambda, simd::Vec<int32_t, L>);
+        const simd::Vec<int32_t, L> top = simd::splat<L>(mip.levels() - 1);
+        const simd::Vec<int32_t, L> next = l < top ? l + 1 : top;
+        simd::Vec<double, L> w, h;
+        BilinearCell fine[L], coarse[L];
+        level_sizes<L>(mip, l, w, h);
+        bilinear_cells<L>(w, h, uv, fine);
+        level_sizes<L>(mip, next, w, h);
+        bilinear_cells<L>(w, h, uv, coarse);
+        for (int k = 0; k < L; ++k) plan[g + k] = {lambda[k], {fine[k], coarse[k]}};
+    }
+}
+
+inline void prefetch_trilinear(const MipMap& mip, const TrilinearPlan& p) {
+    const int l = static_cast<int>(p.lambda);
+    prefetch_cell(mip.level(l), p.cell[0]);
+    if (l + 1 < mip.levels()) prefetch_cell(mip.level(l + 1), p.cell[1]);
+}
+
+inline Sample finish_trilinear(const MipMap& mip, const TrilinearPlan& p) {
+    Sample r;
+    r.color = trilinear_blend(mip, p.lambda, [&](int l, int which) {
+        return bilinear_in(mip, mip.level(l), p.cell[which], r.texels);
+    });
+    r.level = static_cast<float>(p.lambda);
+    r.path = FilterPath::Trilinear;
+    return r;
 }
 
 }  // namespace ffmip::FFMIP_ISA_NS

@@ -86,6 +86,11 @@ template <int N>
 FFMIP_LANES_INLINE Vec<double, N> max(const Vec<double, N>& a, const Vec<double, N>& b) {
     return a < b ? b : a;
 }
+// std::fabs per lane: the sign bit cleared.
+template <int N>
+FFMIP_LANES_INLINE Vec<double, N> abs(const Vec<double, N>& v) {
+    return (Vec<double, N>)((Mask<N>)v & ~(Mask<N>)splat<N>(-0.0));
+}
 // Whether any lane of m is set.
 template <int N>
 FFMIP_LANES_INLINE bool any(const Mask<N>& m) {

@@ -6,7 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <utility>
+
+#include "simd.h"
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -119,18 +122,52 @@ inline Quad canonical(const Quad& q) {
     return relabelled(best_start, best_dir);
 }
 
+// canonical()'s fast path for N quads at once (lanes; corner k of lane i at
+// x[k][i], y[k][i], none NaN): per lane, start + 4 dir where canonical(q) is
+// the labelling whose corner k is q.p[(start + (dir ? -k : k)) mod 4] by that
+// path, -1 where canonical() must search (a tie: the smallest corner not
+// strictly smallest, or its neighbours equal). The same tests as the scalar
+// path, on all four candidate starts: at most one corner is strictly smaller
+// than the other three, and that one is the scalar path's minimum.
+template <int N>
+FFMIP_LANES_INLINE simd::Vec<int64_t, N> canonical_start(const simd::Vec<double, N> x[4],
+                                                         const simd::Vec<double, N> y[4]) {
+    simd::Mask<N> less[4][4];  // less[a][b]: lex_less(corner a, corner b)
+    for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b)
+            if (a != b) less[a][b] = (x[a] < x[b]) | ((x[a] == x[b]) & (y[a] < y[b]));
+    simd::Vec<int64_t, N> code = simd::splat<N>(int64_t{-1});
+    for (int s = 0; s < 4; ++s) {
+        const int next = (s + 1) % 4, opposite = (s + 2) % 4, prev = (s + 3) % 4;
+        const simd::Mask<N> smallest = less[s][next] & less[s][prev] & less[s][opposite];
+        code = (smallest & less[next][prev]) ? simd::splat<N>(int64_t{s}) : code;
+        code = (smallest & less[prev][next]) ? simd::splat<N>(int64_t{s + 4}) : code;
+    }
+    return code;
+}
+
+// a, b in ascending order: T double or simd.h lanes of doubles (a lane-wise
+// select). Where a > b fails (equal, NaN) nothing moves.
+template <class T>
+FFMIP_LANES_INLINE void order(T& a, T& b) {
+    const auto swap = a > b;
+    const T lo = swap ? b : a;
+    b = swap ? a : b;
+    a = lo;
+}
+
+// The mean of four values summed in sorted order, the same bits for any order
+// of them (a sorting network; T as for order()).
+template <class T>
+FFMIP_LANES_INLINE T mean4(T a, T b, T c, T d) {
+    order(a, b), order(c, d), order(a, c), order(b, d), order(b, c);
+    return ((a + b) + (c + d)) * 0.25;
+}
+
 // The mean of the corners, summed in sorted order on each axis so that it is
 // bit-identical for any starting corner or orientation (the pixel centre's
 // stand-in and the reference's anchor must not depend on labels).
 inline Vec2 corner_mean(const Quad& q) {
-    auto mean4 = [](double a, double b, double c, double d) {
-        if (a > b) std::swap(a, b);
-        if (c > d) std::swap(c, d);
-        if (a > c) std::swap(a, c);
-        if (b > d) std::swap(b, d);
-        if (b > c) std::swap(b, c);
-        return ((a + b) + (c + d)) * 0.25;
-    };
     return {mean4(q.p[0].x, q.p[1].x, q.p[2].x, q.p[3].x), mean4(q.p[0].y, q.p[1].y, q.p[2].y, q.p[3].y)};
 }
 
