@@ -105,16 +105,52 @@ struct QuadLanes {
     simd::Vec<double, N> x[4], y[4];
 };
 
+// Coordinate c of a quad as it lies in memory (corner c / 2, u where c is
+// even, else v), in lanes.
+template <int N>
+FFMIP_LANES_INLINE simd::Vec<double, N>& coordinate(QuadLanes<N>& q, int c) {
+    return c & 1 ? q.y[c / 2] : q.x[c / 2];
+}
+
 // Quads i < count (count in [1, N]) from quads + 8 i, 8 doubles each as a Quad
-// (and so a Footprint) holds them; the lanes beyond repeat the last one.
+// (and so a Footprint) holds them; the lanes beyond repeat the last one. N
+// coordinates of N quads at a time, loaded per quad and transposed.
 template <int N>
 FFMIP_LANES_INLINE QuadLanes<N> load_quads(const double* quads, int count) {
+    static_assert(8 % N == 0, "a quad is whole vectors");
     QuadLanes<N> q;
-    for (int i = 0; i < N; ++i) {
-        const double* c = quads + 8 * std::min(i, count - 1);
-        for (int k = 0; k < 4; ++k) q.x[k][i] = c[2 * k], q.y[k][i] = c[2 * k + 1];
+    for (int b = 0; b < 8; b += N) {
+        simd::Vec<double, N> rows[N];
+        for (int i = 0; i < N; ++i) rows[i] = simd::load<N>(quads + 8 * std::min(i, count - 1) + b);
+        simd::transpose<N, double>(rows);
+        for (int c = 0; c < N; ++c) coordinate(q, b + c) = rows[c];
     }
     return q;
+}
+
+// Stores quads i < count at quads + 8 i: load_quads' inverse.
+template <int N>
+FFMIP_LANES_INLINE void store_quads(QuadLanes<N> q, double* quads, int count) {
+    for (int b = 0; b < 8; b += N) {
+        simd::Vec<double, N> rows[N];
+        for (int c = 0; c < N; ++c) rows[c] = coordinate(q, b + c);
+        simd::transpose<N, double>(rows);
+        for (int i = 0; i < count; ++i) simd::store<N>(quads + 8 * i + b, rows[i]);
+    }
+}
+
+// v[k] = v[(start + k) mod 4], reversed to v[(start - k) mod 4] where
+// backward, per lane: the rotation by one where bit 0 of start is set, then by
+// two where bit 1 is, then corners 1 and 3 swapped where backward.
+template <int N>
+FFMIP_LANES_INLINE void relabel(simd::Vec<double, N>* v, const simd::Mask<N>& by_one, const simd::Mask<N>& by_two,
+                                const simd::Mask<N>& backward) {
+    simd::Vec<double, N> t[4];
+    for (int k = 0; k < 4; ++k) t[k] = by_one ? v[(k + 1) % 4] : v[k];
+    for (int k = 0; k < 4; ++k) v[k] = by_two ? t[(k + 2) % 4] : t[k];
+    const simd::Vec<double, N> v1 = v[1];
+    v[1] = backward ? v[3] : v1;
+    v[3] = backward ? v1 : v[3];
 }
 
 // Points of N pixels in lanes.
@@ -160,20 +196,24 @@ FFMIP_LANES_INLINE void make_footprints(const MipMap& mip, const double* corners
     const D su = period_shift<N>(lo_x, mip.wrap_u()), sv = period_shift<N>(lo_y, mip.wrap_v());
     const D zero = simd::splat<N>(0.0);
     for (int k = 0; k < 4; ++k) q.x[k] = (q.x[k] - su) + zero, q.y[k] = (q.y[k] - sv) + zero;
-    // NaN lanes (invalid) fall to the search, which they never reach.
+    // canonical()'s fast path in lanes; the lanes it leaves, ties (and NaNs,
+    // which are invalid), per pixel after the store.
     const simd::Vec<int64_t, N> code = canonical_start<N>(q.x, q.y);
+    QuadLanes<N> out = q;
+    const simd::Mask<N> by_one = (code & 1) != 0, by_two = (code & 2) != 0, backward = (code & 4) != 0;
+    relabel<N>(out.x, by_one, by_two, backward);
+    relabel<N>(out.y, by_one, by_two, backward);
+    static_assert(sizeof(Footprint) == 8 * sizeof(double), "a footprint is its 8 corner coordinates");
+    store_quads<N>(out, &fp[0].uv.p[0].x, count);
+    for (int i = 0; i < count; ++i) valid[i] = within[i] != 0;
+    if (!simd::any<N>(~within | (code < 0))) return;
     for (int i = 0; i < count; ++i) {
-        valid[i] = within[i] != 0;
-        Quad& out = fp[i].uv;
         if (!valid[i]) {
-            out = Quad{};
-        } else if (code[i] >= 0) {
-            const int start = static_cast<int>(code[i] & 3), step = code[i] & 4 ? 3 : 1;
-            for (int k = 0, c = start; k < 4; ++k, c = (c + step) & 3) out.p[k] = {q.x[c][i], q.y[c][i]};
-        } else {
+            fp[i].uv = Quad{};
+        } else if (code[i] < 0) {
             Quad shifted;
             for (int k = 0; k < 4; ++k) shifted.p[k] = {q.x[k][i], q.y[k][i]};
-            out = canonical(shifted);
+            fp[i].uv = canonical(shifted);
         }
     }
 }

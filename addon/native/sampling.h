@@ -172,7 +172,6 @@ inline Sample finish_trilinear(const MipMap& mip, const TrilinearPending& p) {
 // fp[0..N) in lanes (footprints hold their corners as the quads do).
 template <int N>
 FFMIP_LANES_INLINE QuadLanes<N> footprint_lanes(const Footprint* fp) {
-    static_assert(sizeof(Footprint) == 8 * sizeof(double), "a footprint is its 8 corner coordinates");
     return load_quads<N>(&fp[0].uv.p[0].x, N);
 }
 

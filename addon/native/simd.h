@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <utility>
 
 #if !defined(__GNUC__) && !defined(__clang__)
 #error "simd.h needs GCC's or Clang's vector extensions"
@@ -91,6 +92,33 @@ template <int N>
 FFMIP_LANES_INLINE Vec<double, N> abs(const Vec<double, N>& v) {
     return (Vec<double, N>)((Mask<N>)v & ~(Mask<N>)splat<N>(-0.0));
 }
+namespace detail {
+// Round d of transpose(): rows i and i + d (i without bit d) exchange their
+// elements j + d and j (j without bit d): after the rounds d = 1, 2, 4, ...
+// element j of row i has come from element i of row j.
+constexpr int low_row_index(int n, int d, int j) { return (j & d) ? n + j - d : j; }
+constexpr int high_row_index(int n, int d, int j) { return (j & d) ? n + j : j + d; }
+template <int N, int D, class T, int... J>
+FFMIP_LANES_INLINE void transpose_rounds(Vec<T, N>* r, std::integer_sequence<int, J...> j) {
+    for (int i = 0; i < N; ++i) {
+        if (i & D) continue;
+        const Vec<T, N> a = r[i], b = r[i + D];
+        r[i] = __builtin_shufflevector(a, b, low_row_index(N, D, J)...);
+        r[i + D] = __builtin_shufflevector(a, b, high_row_index(N, D, J)...);
+    }
+    if constexpr (2 * D < N) transpose_rounds<N, 2 * D, T>(r, j);
+}
+}  // namespace detail
+
+// Transposes the N x N matrix whose rows are r[0..N) in place: r[i][j] and
+// r[j][i] trade places (log2 N rounds of N two-register shuffles, each an
+// unpack or a permute): N pixels' values to one value of N pixels a vector,
+// or back.
+template <int N, class T>
+FFMIP_LANES_INLINE void transpose(Vec<T, N>* r) {
+    if constexpr (N > 1) detail::transpose_rounds<N, 1, T>(r, std::make_integer_sequence<int, N>{});
+}
+
 // Whether any lane of m is set.
 template <int N>
 FFMIP_LANES_INLINE bool any(const Mask<N>& m) {
