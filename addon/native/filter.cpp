@@ -131,32 +131,31 @@ void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int thre
     });
 }
 
-// A block filter (sampling.h's plan_*, prefetch_*, finish_*) over the batch:
-// plan(fp, plan) works out a block's texel addresses in lanes, prefetch(plan)
-// asks for one pixel's texels and finish(plan) filters it. Each block is
-// planned and its texels asked for while the one before it is finished.
-template <class Plan, class PlanBlock, class Prefetch, class Finish>
-void run_blocks(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
-                PlanBlock&& plan_block, Prefetch&& prefetch_plan, Finish&& finish) {
+// A block filter over the batch: Plans<kBlock> (sampling.h) works out a
+// block's texel addresses in lanes, asks for one pixel's texels and filters
+// it. Each block is planned and its texels asked for while the one before it
+// is finished.
+template <template <int> class Plans>
+void run_blocks(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out) {
     parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
         const int C = mip.channels();
         const FilterOutput o = out;
         struct Planned {
             FootprintBlock fps;
-            Plan plan[kBlock];
+            Plans<kBlock> plans;
         } blocks[2] = {};
         auto start = [&](Planned& b, int64_t k) {
             b.fps.fill(mip, quads, k, end, n);
-            plan_block(b.fps.fp, b.plan);
+            b.plans.plan(mip, b.fps.fp);
             for (int i = 0; i < b.fps.count; ++i)
-                if (b.fps.valid[i]) prefetch_plan(b.plan[i]);
+                if (b.fps.valid[i]) b.plans.prefetch(mip, i);
         };
         start(blocks[0], begin);
         for (int64_t k = begin, j = 0; k < end; k += kBlock, j ^= 1) {
             if (k + kBlock < end) start(blocks[j ^ 1], k + kBlock);
             const Planned& b = blocks[j];
             for (int i = 0; i < b.fps.count; ++i) {
-                const Sample s = b.fps.valid[i] ? finish(b.plan[i]) : Sample{};
+                const Sample s = b.fps.valid[i] ? b.plans.finish(mip, i) : Sample{};
                 store(o, C, k + i, s);
             }
         }
@@ -179,22 +178,9 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
     const int threads = batch_workers(n, opt.mode, opt.threads);
     auto run = [&](auto&& sample) { run_batch(mip, quads, n, chunk_pixels(opt), threads, out, sample); };
     switch (opt.mode) {
-        case Mode::Nearest:
-            return run_blocks<NearestPlan>(
-                mip, quads, n, threads, out, [&](const Footprint* fp, NearestPlan* p) { plan_nearest<kBlock>(mip, fp, p); },
-                [](const NearestPlan&) {}, [&](const NearestPlan& p) { return finish_nearest(mip, p); });
-        case Mode::Bilinear:
-            return run_blocks<BilinearCell>(
-                mip, quads, n, threads, out,
-                [&](const Footprint* fp, BilinearCell* p) { plan_bilinear<kBlock>(mip, fp, p); },
-                [&](const BilinearCell& p) { prefetch_cell(mip.level(0), p); },
-                [&](const BilinearCell& p) { return finish_bilinear(mip, p); });
-        case Mode::Trilinear:
-            return run_blocks<TrilinearPlan>(
-                mip, quads, n, threads, out,
-                [&](const Footprint* fp, TrilinearPlan* p) { plan_trilinear<kBlock>(mip, fp, p); },
-                [&](const TrilinearPlan& p) { prefetch_trilinear(mip, p); },
-                [&](const TrilinearPlan& p) { return finish_trilinear(mip, p); });
+        case Mode::Nearest: return run_blocks<NearestPlans>(mip, quads, n, threads, out);
+        case Mode::Bilinear: return run_blocks<BilinearPlans>(mip, quads, n, threads, out);
+        case Mode::Trilinear: return run_blocks<TrilinearPlans>(mip, quads, n, threads, out);
         case Mode::FootprintAssembly:
             return run([&](const Footprint& fp) { return sample_footprint_assembly(mip, fp, opt.fa_max_probes); });
         case Mode::FFM:

@@ -40,18 +40,26 @@ inline BilinearCell bilinear_cell(const Level& lv, Vec2 uv) {
     return {static_cast<int>(fx), static_cast<int>(fy), static_cast<float>(x - fx), static_cast<float>(y - fy)};
 }
 
-// bilinear_cell for N points in lanes, in levels width w and height h (per
-// lane, in texels): cell[i] is lane i's, the same bits.
+// The cells of N points in one level each (bilinear_cell), structure of
+// arrays: cell(i) is point i's.
 template <int N>
-FFMIP_LANES_INLINE void bilinear_cells(const simd::Vec<double, N>& w, const simd::Vec<double, N>& h,
-                                       const Vec2Lanes<N>& uv, BilinearCell* cell) {
-    const simd::Vec<double, N> x = uv.x * w - 0.5, y = uv.y * h - 0.5;
-    const simd::Vec<double, N> fx = simd::floor<N>(x), fy = simd::floor<N>(y);
-    const simd::Vec<int32_t, N> i0 = __builtin_convertvector(fx, simd::Vec<int32_t, N>);
-    const simd::Vec<int32_t, N> j0 = __builtin_convertvector(fy, simd::Vec<int32_t, N>);
-    const simd::Vec<float, N> tx = __builtin_convertvector(x - fx, simd::Vec<float, N>);
-    const simd::Vec<float, N> ty = __builtin_convertvector(y - fy, simd::Vec<float, N>);
-    for (int i = 0; i < N; ++i) cell[i] = {i0[i], j0[i], tx[i], ty[i]};
+struct BilinearCells {
+    int32_t i0[N], j0[N];
+    float tx[N], ty[N];
+    BilinearCell cell(int i) const { return {i0[i], j0[i], tx[i], ty[i]}; }
+};
+
+// bilinear_cell for L points in lanes, in levels of width w and height h
+// (per lane, in texels), into cells g..g + L: the same bits.
+template <int L, int N>
+FFMIP_LANES_INLINE void bilinear_cells(const simd::Vec<double, L>& w, const simd::Vec<double, L>& h,
+                                       const Vec2Lanes<L>& uv, BilinearCells<N>& cells, int g) {
+    const simd::Vec<double, L> x = uv.x * w - 0.5, y = uv.y * h - 0.5;
+    const simd::Vec<double, L> fx = simd::floor<L>(x), fy = simd::floor<L>(y);
+    simd::store<L>(cells.i0 + g, __builtin_convertvector(fx, simd::Vec<int32_t, L>));
+    simd::store<L>(cells.j0 + g, __builtin_convertvector(fy, simd::Vec<int32_t, L>));
+    simd::store<L>(cells.tx + g, __builtin_convertvector(x - fx, simd::Vec<float, L>));
+    simd::store<L>(cells.ty + g, __builtin_convertvector(y - fy, simd::Vec<float, L>));
 }
 
 // Bilinear interpolation of level lv over its cell; adds its fetches to texels.
@@ -162,10 +170,11 @@ inline Sample finish_trilinear(const MipMap& mip, const TrilinearPending& p) {
 
 // ---- Nearest, bilinear and trilinear on blocks of pixels ---------------------
 //
-// plan_*<N>() works out N pixels' texel addresses in lanes (N a multiple of
-// the copy's simd::kDoubleLanes: footprints fp[0..N), as make_footprints
-// leaves them, any finite ones in lanes whose pixels are invalid or past the
-// batch's end), prefetch_*() asks for a pixel's texels, and finish_*() filters
+// A mode's plans for a block of N pixels (N a multiple of the copy's
+// simd::kDoubleLanes) hold their texel addresses, structure of arrays:
+// plan(fp) works them out in lanes from footprints fp[0..N) as make_footprints
+// leaves them (any finite ones in lanes whose pixels are invalid or past the
+// batch's end), prefetch(i) asks for pixel i's texels, and finish(i) filters
 // it: for bilinear and trilinear the same bits as sample_bilinear and
 // sample_trilinear per pixel.
 
@@ -187,45 +196,47 @@ FFMIP_LANES_INLINE void level_sizes(const MipMap& mip, const simd::Vec<int32_t, 
 
 // Nearest: the level-0 texel the pixel's centre lies in (floor puts a centre
 // on a texel boundary in the texel to its right and top).
-struct NearestPlan {
-    int i, j;
+template <int N>
+struct NearestPlans {
+    int32_t i[N], j[N];
+
+    FFMIP_LANES_INLINE void plan(const MipMap& mip, const Footprint* fp) {
+        constexpr int L = simd::kDoubleLanes;
+        const Vec2 s = texel_scale(mip, 0);
+        for (int g = 0; g < N; g += L) {
+            const Vec2Lanes<L> c = centers<L>(footprint_lanes<L>(fp + g));
+            simd::store<L>(i + g, __builtin_convertvector(simd::floor<L>(c.x * s.x), simd::Vec<int32_t, L>));
+            simd::store<L>(j + g, __builtin_convertvector(simd::floor<L>(c.y * s.y), simd::Vec<int32_t, L>));
+        }
+    }
+    void prefetch(const MipMap&, int) const {}
+    Sample finish(const MipMap& mip, int k) const {
+        Sample r;
+        r.color = mip.texel(0, i[k], j[k]);
+        r.texels = 1;
+        r.path = FilterPath::Nearest;
+        return r;
+    }
 };
 
 template <int N>
-FFMIP_LANES_INLINE void plan_nearest(const MipMap& mip, const Footprint* fp, NearestPlan* plan) {
-    for (int g = 0; g < N; g += simd::kDoubleLanes) {
+struct BilinearPlans {
+    BilinearCells<N> cells;  // in level 0
+
+    FFMIP_LANES_INLINE void plan(const MipMap& mip, const Footprint* fp) {
         constexpr int L = simd::kDoubleLanes;
         const Vec2 s = texel_scale(mip, 0);
-        const Vec2Lanes<L> c = centers<L>(footprint_lanes<L>(fp + g));
-        const simd::Vec<int32_t, L> i = __builtin_convertvector(simd::floor<L>(c.x * s.x), simd::Vec<int32_t, L>);
-        const simd::Vec<int32_t, L> j = __builtin_convertvector(simd::floor<L>(c.y * s.y), simd::Vec<int32_t, L>);
-        for (int k = 0; k < L; ++k) plan[g + k] = {i[k], j[k]};
+        for (int g = 0; g < N; g += L)
+            bilinear_cells<L>(simd::splat<L>(s.x), simd::splat<L>(s.y), centers<L>(footprint_lanes<L>(fp + g)), cells, g);
     }
-}
-
-inline Sample finish_nearest(const MipMap& mip, const NearestPlan& p) {
-    Sample r;
-    r.color = mip.texel(0, p.i, p.j);
-    r.texels = 1;
-    r.path = FilterPath::Nearest;
-    return r;
-}
-
-template <int N>
-FFMIP_LANES_INLINE void plan_bilinear(const MipMap& mip, const Footprint* fp, BilinearCell* plan) {
-    for (int g = 0; g < N; g += simd::kDoubleLanes) {
-        constexpr int L = simd::kDoubleLanes;
-        const Vec2 s = texel_scale(mip, 0);
-        bilinear_cells<L>(simd::splat<L>(s.x), simd::splat<L>(s.y), centers<L>(footprint_lanes<L>(fp + g)), plan + g);
+    void prefetch(const MipMap& mip, int k) const { prefetch_cell(mip.level(0), cells.cell(k)); }
+    Sample finish(const MipMap& mip, int k) const {
+        Sample r;
+        r.color = bilinear_in(mip, mip.level(0), cells.cell(k), r.texels);
+        r.path = FilterPath::Bilinear;
+        return r;
     }
-}
-
-inline Sample finish_bilinear(const MipMap& mip, const BilinearCell& cell) {
-    Sample r;
-    r.color = bilinear_in(mip, mip.level(0), cell, r.texels);
-    r.path = FilterPath::Bilinear;
-    return r;
-}
+};
 
 // trilinear_lambda of N footprints in lanes.
 template <int N>
@@ -240,49 +251,45 @@ FFMIP_LANES_INLINE simd::Vec<double, N> trilinear_lambdas(const MipMap& mip, con
     return q2 > 1 ? lambda : simd::splat<N>(0.0);
 }
 
-// A pixel's trilinear level and its cells in the two levels it blends.
-struct TrilinearPlan {
-    double lambda;
+// Trilinear: each pixel's level and its cells in the two levels it blends.
+template <int N>
+struct TrilinearPlans {
+    double lambda[N];
     // At floor(lambda) and the next level (clamped to the pyramid: read only
     // where lambda has a fraction and that level exists).
-    BilinearCell cell[2];
-};
+    BilinearCells<N> cells[2];
 
-template <int N>
-FFMIP_LANES_INLINE void plan_trilinear(const MipMap& mip, const Footprint* fp, TrilinearPlan* plan) {
-    constexpr int L = simd::kDoubleLanes;
-    for (int g = 0; g < N; g += L) {
-        const QuadLanes<L> q = footprint_lanes<L>(fp + g);
-        const simd::Vec<double, L> lambda = trilinear_lambdas<L>(mip, q);
-        const Vec2Lanes<L> uv = centers<L>(q);
-        // lambda >= 0: truncation is floor.
-        const simd::Vec<int32_t, L> l = __builtin_convertvector(lambda, simd::Vec<int32_t, L>);
+    FFMIP_LANES_INLINE void plan(const MipMap& mip, const Footprint* fp) {
+        constexpr int L = simd::kDoubleLanes;
         const simd::Vec<int32_t, L> top = simd::splat<L>(mip.levels() - 1);
-        const simd::Vec<int32_t, L> next = l < top ? l + 1 : top;
-        simd::Vec<double, L> w, h;
-        BilinearCell fine[L], coarse[L];
-        level_sizes<L>(mip, l, w, h);
-        bilinear_cells<L>(w, h, uv, fine);
-        level_sizes<L>(mip, next, w, h);
-        bilinear_cells<L>(w, h, uv, coarse);
-        for (int k = 0; k < L; ++k) plan[g + k] = {lambda[k], {fine[k], coarse[k]}};
+        for (int g = 0; g < N; g += L) {
+            const QuadLanes<L> q = footprint_lanes<L>(fp + g);
+            const simd::Vec<double, L> lambdas = trilinear_lambdas<L>(mip, q);
+            simd::store<L>(lambda + g, lambdas);
+            const Vec2Lanes<L> uv = centers<L>(q);
+            // lambda >= 0: truncation is floor.
+            const simd::Vec<int32_t, L> l = __builtin_convertvector(lambdas, simd::Vec<int32_t, L>);
+            simd::Vec<double, L> w, h;
+            level_sizes<L>(mip, l, w, h);
+            bilinear_cells<L>(w, h, uv, cells[0], g);
+            level_sizes<L>(mip, l < top ? l + 1 : top, w, h);
+            bilinear_cells<L>(w, h, uv, cells[1], g);
+        }
     }
-}
-
-inline void prefetch_trilinear(const MipMap& mip, const TrilinearPlan& p) {
-    const int l = static_cast<int>(p.lambda);
-    prefetch_cell(mip.level(l), p.cell[0]);
-    if (l + 1 < mip.levels()) prefetch_cell(mip.level(l + 1), p.cell[1]);
-}
-
-inline Sample finish_trilinear(const MipMap& mip, const TrilinearPlan& p) {
-    Sample r;
-    r.color = trilinear_blend(mip, p.lambda, [&](int l, int which) {
-        return bilinear_in(mip, mip.level(l), p.cell[which], r.texels);
-    });
-    r.level = static_cast<float>(p.lambda);
-    r.path = FilterPath::Trilinear;
-    return r;
-}
+    void prefetch(const MipMap& mip, int k) const {
+        const int l = static_cast<int>(lambda[k]);
+        prefetch_cell(mip.level(l), cells[0].cell(k));
+        if (l + 1 < mip.levels()) prefetch_cell(mip.level(l + 1), cells[1].cell(k));
+    }
+    Sample finish(const MipMap& mip, int k) const {
+        Sample r;
+        r.color = trilinear_blend(mip, lambda[k], [&](int l, int which) {
+            return bilinear_in(mip, mip.level(l), cells[which].cell(k), r.texels);
+        });
+        r.level = static_cast<float>(lambda[k]);
+        r.path = FilterPath::Trilinear;
+        return r;
+    }
+};
 
 }  // namespace ffmip::FFMIP_ISA_NS
