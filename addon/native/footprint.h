@@ -220,7 +220,8 @@ FFMIP_LANES_INLINE void make_footprints(const MipMap& mip, const double* corners
 
 // Fills fp from 8 doubles (4 corners, u then v); false where a corner is not
 // finite or lies beyond 2^28 level-0 texels from the origin, where texel
-// indices would come close to overflowing int.
+// indices would come close to overflowing int. One pixel at a time: the batch
+// loops take make_footprints above, which gives these bits.
 inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& fp) {
     if (!all_within(corners, mip.uv_limit())) return false;
     Quad q;
