@@ -9,10 +9,17 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 
 #include "coverage.h"
 #include "parallel.h"
 #include "sampling.h"
+#include "simd.h"
+
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+#include <immintrin.h>
+#endif
 
 #include "isa_begin.h"
 
@@ -92,8 +99,101 @@ Sample edge_mean(const MipMap& mip, int l, const Quad& q) {
 
 namespace {
 
-// sample_reference for a texture of C channels: the channel loops below, with
-// C fixed, unroll.
+// A texel's channels in double, one a lane; lanes C and up are not read back.
+using Channels = simd::Vec<double, 4>;
+
+// A texel's channels widened to double (exact). GCC lowers the generic
+// conversion to two halves through memory; the AVX instruction is one.
+FFMIP_LANES_INLINE Channels widen(const Color4& t) {
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    return reinterpret_cast<Channels>(_mm256_cvtps_pd(reinterpret_cast<__m128>(t.v)));
+#else
+    return __builtin_convertvector(t.v, Channels);
+#endif
+}
+
+// C doubles from p in lanes 0 .. C-1, zero in the rest.
+template <int C>
+FFMIP_LANES_INLINE Channels load_channels(const double* p) {
+    Channels v = {0, 0, 0, 0};
+    std::memcpy(&v, p, C * sizeof(double));
+    return v;
+}
+
+// One edge p -> q of a loop, as walk_segment (coverage.h) sets it up: the cell
+// of p, the grid lines crossed to reach q's, and where (parameter t along the
+// edge) it crosses the next vertical and horizontal line, and how far apart
+// those crossings are.
+struct EdgeWalk {
+    Vec2 p, q;
+    int i, j, crossings;
+    double dx, dy, tx, ty, step_x, step_y;
+};
+
+// The walks of the n edges v[k] -> v[(k + 1) % n] of a loop (n <= 4), their
+// floors and divisions in lanes of N edges: each lane's arithmetic is
+// walk_segment's for its edge, so each edge is split into the same pieces to
+// the bit. Where an edge crosses no line its t's and steps are not read.
+template <int N>
+void set_up_edges(const Vec2* v, int n, EdgeWalk* e) {
+    using V = simd::Vec<double, N>;
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    for (int k0 = 0; k0 < n; k0 += N) {
+        double px[N], py[N], qx[N], qy[N];
+        for (int m = 0; m < N; ++m) {
+            const int k = std::min(k0 + m, n - 1);  // lanes past the last edge repeat it
+            px[m] = v[k].x, py[m] = v[k].y, qx[m] = v[(k + 1) % n].x, qy[m] = v[(k + 1) % n].y;
+        }
+        const V p_x = simd::load<N>(px), p_y = simd::load<N>(py), q_x = simd::load<N>(qx), q_y = simd::load<N>(qy);
+        const V fpx = simd::floor<N>(p_x), fpy = simd::floor<N>(p_y);
+        const V fqx = simd::floor<N>(q_x), fqy = simd::floor<N>(q_y);
+        const V dx = q_x - p_x, dy = q_y - p_y;
+        const V zero = simd::splat<N>(0.0), one = simd::splat<N>(1.0), infs = simd::splat<N>(inf);
+        // (dx > 0 ? i + 1 : i) - p.x over dx: i + 1 is exact in double (|i| <= 2^28).
+        const V tx = simd::select<N>(dx != zero, (simd::select<N>(dx > zero, fpx + one, fpx) - p_x) / dx, infs);
+        const V ty = simd::select<N>(dy != zero, (simd::select<N>(dy > zero, fpy + one, fpy) - p_y) / dy, infs);
+        const V step_x = simd::select<N>(dx != zero, one / simd::abs<N>(dx), infs);
+        const V step_y = simd::select<N>(dy != zero, one / simd::abs<N>(dy), infs);
+        for (int m = 0; m < N && k0 + m < n; ++m) {
+            EdgeWalk& w = e[k0 + m];
+            w.p = {px[m], py[m]}, w.q = {qx[m], qy[m]};
+            w.i = static_cast<int>(fpx[m]), w.j = static_cast<int>(fpy[m]);
+            w.crossings = std::abs(static_cast<int>(fqx[m]) - w.i) + std::abs(static_cast<int>(fqy[m]) - w.j);
+            w.dx = dx[m], w.dy = dy[m], w.tx = tx[m], w.ty = ty[m], w.step_x = step_x[m], w.step_y = step_y[m];
+        }
+    }
+}
+
+// Calls piece(i, j, a, b) for each part a -> b of the edge that lies in one
+// cell (i, j), in order, as walk_segment does for the same edge. Here rather
+// than through walk_segment: a header template is compiled for the baseline,
+// and could not take this copy's piece inline.
+template <class Piece>
+FFMIP_LANES_INLINE void walk_edge(const EdgeWalk& e, Piece&& piece) {
+    int i = e.i, j = e.j;
+    Vec2 a = e.p;
+    if (e.crossings > 0) {
+        const int si = e.dx > 0 ? 1 : -1, sj = e.dy > 0 ? 1 : -1;
+        double tx = e.tx, ty = e.ty;
+        for (int c = e.crossings; c > 0; --c) {
+            const bool cross_x = tx <= ty;
+            const double t = std::min(cross_x ? tx : ty, 1.0);
+            const Vec2 b{e.p.x + e.dx * t, e.p.y + e.dy * t};
+            piece(i, j, a, b);
+            a = b;
+            if (cross_x) {
+                i += si;
+                tx += e.step_x;
+            } else {
+                j += sj;
+                ty += e.step_y;
+            }
+        }
+    }
+    piece(i, j, a, e.q);
+}
+
+// sample_reference for a texture of C channels.
 template <int C>
 Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
@@ -113,18 +213,16 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     // back exactly as that value.
     const Vec2 c = fp.center();
     const Color4 anchor = mip.texel(0, static_cast<int>(std::floor(c.x * s.x)), static_cast<int>(std::floor(c.y * s.y)));
-    double integral[4] = {0, 0, 0, 0};
-    Sample r;
-    r.path = FilterPath::Reference;
+    const Channels anchor_d = widen(anchor);
+    Channels integral = {0, 0, 0, 0};
     // D(i) = sum of (t - anchor) over columns i_ref .. i-1 of the current row.
     // Consecutive pieces of an edge mostly step one column within a row, so D
     // is carried along (exactly zero on a constant texture) and the row sums
     // are read only where the walk changes row or jumps.
-    double D[4] = {0, 0, 0, 0}, sum[4], base[4];
+    Channels D = {0, 0, 0, 0};
     int cur_row = -1, cur_i = 0;
-    // In double once: the anchor, and the texel of the current piece minus it.
-    double anchor_d[4], t_minus_a[4] = {0, 0, 0, 0};
-    for (int c = 0; c < 4; ++c) anchor_d[c] = anchor.v[c];
+    // The texel of the current piece minus the anchor.
+    Channels t_minus_a = {0, 0, 0, 0};
     // Columns i_ref and i inside the texture, as they mostly are (under repeat
     // the batch shifts a footprint by whole periods to the first one), read
     // their texel in place, without the wrap rules, and, where every column's
@@ -132,48 +230,64 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     const Level& l0 = mip.level(0);
     const int W = rp.width();
     const bool ref_in_place = rp.stride() == 1 && i_ref >= 0 && i_ref <= W;
+    const Wrap wrap_v = mip.wrap_v();
     // Pieces walked: the cost, which follows the perimeter in texels (up to
     // about 2^31 within uv_limit), so it is counted in 64 bits and the walk
     // asks every 2^16 pieces whether to stop.
     int64_t pieces = 0;
-    auto read_texel = [&](int i, int row) {
+    double sign = 1;
+    // The last piece's grid row, and where it wraps to (row_in: inside the texture).
+    int last_j = 0, row = 0;
+    bool row_in = wrap_index(row, H, wrap_v);
+    auto read_texel = [&](int i, int row) FFMIP_LANES_INLINE_ATTR {
         const Color4 t = i >= 0 && i < W ? l0.at(i, row) : mip.texel(0, i, row);
-        for (int c = 0; c < C; ++c) t_minus_a[c] = double(t.v[c]) - anchor_d[c];
+        t_minus_a = widen(t) - anchor_d;
+    };
+    auto piece = [&](int i, int j, Vec2 a, Vec2 b) FFMIP_LANES_INLINE_ATTR {
+        const double dy = (b.y - a.y) * sign;
+        if ((++pieces & 0xffff) == 0) check_interrupt();
+        if (dy == 0) return;
+        const double fx = 0.5 * (a.x + b.x) - i;
+        if (j != last_j) {
+            // Pieces mostly stay in a row: its wrap (a division under repeat
+            // and mirror) once per row change.
+            last_j = j, row = j;
+            row_in = wrap_index(row, H, wrap_v);
+        }
+        if (!row_in) {
+            // Black outside the texture: t = 0 across the whole row.
+            integral -= dy * anchor_d * ((i - i_ref) + fx);
+            return;
+        }
+        if (row == cur_row && i == cur_i + 1) {
+            D += t_minus_a;
+            read_texel(i, row);
+        } else if (row != cur_row || i != cur_i) {
+            Channels at_i, at_ref;
+            if (ref_in_place && i >= 0 && i <= W) {
+                at_i = load_channels<C>(rp.at(i, row)), at_ref = load_channels<C>(rp.at(i_ref, row));
+            } else {
+                double sum[C], base[C];
+                row_sum<C>(mip, rp, i, row, sum);
+                row_sum<C>(mip, rp, i_ref, row, base);
+                at_i = load_channels<C>(sum), at_ref = load_channels<C>(base);
+            }
+            D = (at_i - at_ref) - anchor_d * static_cast<double>(i - i_ref);
+            read_texel(i, row);
+        }
+        cur_row = row, cur_i = i;
+        integral += dy * (D + t_minus_a * fx);
     };
     for (int l = 0; l < region.loops; ++l) {
         const Vec2* v = region.v[l];
         const int n = region.count[l];
-        const double sign = signed_area2(v, n) > 0 ? 1.0 : -1.0;
-        for (int k = 0; k < n; ++k)
-            walk_segment(v[k], v[(k + 1) % n], [&](int i, int j, Vec2 a, Vec2 b) {
-                const double dy = (b.y - a.y) * sign;
-                if ((++pieces & 0xffff) == 0) check_interrupt();
-                if (dy == 0) return;
-                const double fx = 0.5 * (a.x + b.x) - i;
-                int row = j;
-                if (!wrap_index(row, H, mip.wrap_v())) {
-                    // Black outside the texture: t = 0 across the whole row.
-                    for (int c = 0; c < C; ++c) integral[c] -= dy * anchor_d[c] * ((i - i_ref) + fx);
-                    return;
-                }
-                if (row == cur_row && i == cur_i + 1) {
-                    for (int c = 0; c < C; ++c) D[c] += t_minus_a[c];
-                    read_texel(i, row);
-                } else if (row != cur_row || i != cur_i) {
-                    const double *at_i = sum, *at_ref = base;
-                    if (ref_in_place && i >= 0 && i <= W) {
-                        at_i = rp.at(i, row), at_ref = rp.at(i_ref, row);
-                    } else {
-                        row_sum<C>(mip, rp, i, row, sum);
-                        row_sum<C>(mip, rp, i_ref, row, base);
-                    }
-                    for (int c = 0; c < C; ++c) D[c] = (at_i[c] - at_ref[c]) - anchor_d[c] * (i - i_ref);
-                    read_texel(i, row);
-                }
-                cur_row = row, cur_i = i;
-                for (int c = 0; c < C; ++c) integral[c] += dy * (D[c] + t_minus_a[c] * fx);
-            });
+        sign = signed_area2(v, n) > 0 ? 1.0 : -1.0;
+        EdgeWalk edges[4];
+        set_up_edges<simd::kDoubleLanes>(v, n, edges);
+        for (int k = 0; k < n; ++k) walk_edge(edges[k], piece);
     }
+    Sample r;
+    r.path = FilterPath::Reference;
     for (int c = 0; c < C; ++c) r.color.v[c] = static_cast<float>(anchor.v[c] + integral[c] / region.area);
     r.texels = static_cast<int32_t>(std::min<int64_t>(pieces, INT32_MAX));
     return r;

@@ -20,6 +20,9 @@
 #endif
 
 #define FFMIP_LANES_INLINE inline __attribute__((always_inline))
+// The same for a lambda, after its parameter list: the body of a loop that a
+// walk calls from more than one place, which GCC would otherwise leave a call.
+#define FFMIP_LANES_INLINE_ATTR __attribute__((always_inline))
 
 namespace ffmip::simd {
 
@@ -85,6 +88,14 @@ FFMIP_LANES_INLINE Vec<double, N> min(const Vec<double, N>& a, const Vec<double,
 template <int N>
 FFMIP_LANES_INLINE Vec<double, N> max(const Vec<double, N>& a, const Vec<double, N>& b) {
     return a < b ? b : a;
+}
+// std::fabs per lane.
+template <int N>
+FFMIP_LANES_INLINE Vec<double, N> abs(const Vec<double, N>& v) {
+    double t[N];
+    std::memcpy(t, &v, sizeof t);
+    for (int i = 0; i < N; ++i) t[i] = std::fabs(t[i]);
+    return load<N>(t);
 }
 // Whether any lane of m is set.
 template <int N>
