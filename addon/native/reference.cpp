@@ -25,54 +25,6 @@
 
 namespace ffmip::FFMIP_ISA_NS {
 
-namespace {
-
-// Running sum R_j(i) of row j for any column i (wrapped row j), per channel
-// (C of them, the texture's): whole periods under repeat, the edge texel
-// continued under clamp, nothing beyond the texture under black, and under
-// mirror whole periods of 2 W texels, whose second half runs the row
-// backwards: R(W + k) = total + (total - R(W - k)) for k in [0, W].
-template <int C>
-void row_sum(const MipMap& mip, const RowPrefix& rp, int i, int j, double* out) {
-    const int W = rp.width();
-    if (i >= 0 && i <= W) {
-        rp.sum<C>(i, j, out);
-        return;
-    }
-    const double* total = rp.total(j);
-    double part[C];
-    switch (mip.wrap_u()) {
-        case Wrap::Repeat: {
-            const int q = static_cast<int>(std::floor(static_cast<double>(i) / W));
-            rp.sum<C>(i - q * W, j, part);
-            for (int c = 0; c < C; ++c) out[c] = q * total[c] + part[c];
-            return;
-        }
-        case Wrap::Clamp: {
-            const Color4& edge = mip.level(0).at(i < 0 ? 0 : W - 1, j);
-            for (int c = 0; c < C; ++c) out[c] = i < 0 ? i * double(edge.v[c]) : total[c] + (i - W) * double(edge.v[c]);
-            return;
-        }
-        case Wrap::Black:
-            for (int c = 0; c < C; ++c) out[c] = i < 0 ? 0.0 : total[c];
-            return;
-        case Wrap::Mirror: {
-            const int q = static_cast<int>(std::floor(static_cast<double>(i) / (2 * W)));
-            const int r = i - q * 2 * W;  // in [0, 2 W)
-            if (r <= W) {
-                rp.sum<C>(r, j, part);
-                for (int c = 0; c < C; ++c) out[c] = 2 * q * total[c] + part[c];
-            } else {
-                rp.sum<C>(2 * W - r, j, part);
-                for (int c = 0; c < C; ++c) out[c] = (2 * q + 2) * total[c] - part[c];
-            }
-            return;
-        }
-    }
-}
-
-}  // namespace
-
 Sample edge_mean(const MipMap& mip, int l, const Quad& q) {
     Sample r;
     r.level = static_cast<float>(l);
@@ -118,6 +70,69 @@ FFMIP_LANES_INLINE Channels load_channels(const double* p) {
     Channels v = {0, 0, 0, 0};
     std::memcpy(&v, p, C * sizeof(double));
     return v;
+}
+
+// Running sums R_j(i) for columns i in [0, W] of a level-0 row j, as
+// RowPrefix::sum gives them. A sparse RowPrefix adds up to 15 texels after a
+// kept sum for each; the walk asks for neighbouring columns of a row in turn,
+// so the cursor keeps the partial sums of the block of columns it last added
+// up and extends them as far as asked: each column's sum is the same chain of
+// additions in the same order, each addition made once per block visit.
+template <int C>
+class PrefixCursor {
+  public:
+    PrefixCursor(const RowPrefix& rp, const Level& l0) : rp_(rp), l0_(l0), stride_(rp.stride()) {}
+
+    Channels operator()(int i, int j) {
+        if (stride_ == 1) return load_channels<C>(rp_.at(i, j));
+        if (i == rp_.width()) return load_channels<C>(rp_.total(j));
+        const int m0 = i & -stride_;  // the kept column at or before i
+        if (j != row_ || m0 != m0_) {
+            double kept[C];
+            rp_.sum<C>(m0, j, kept);
+            row_ = j, m0_ = m0, filled_ = 0;
+            part_[0] = load_channels<C>(kept);
+        }
+        for (; filled_ < i - m0; ++filled_) part_[filled_ + 1] = part_[filled_] + widen(l0_.at(m0 + filled_, j));
+        return part_[i - m0];
+    }
+
+  private:
+    const RowPrefix& rp_;
+    const Level& l0_;
+    const int stride_;
+    int row_ = -1, m0_ = 0, filled_ = 0;  // part_[0 .. filled_] = R_row(m0_ .. m0_ + filled_)
+    Channels part_[1 << RowPrefix::kSparseShift];
+};
+
+// Running sum R_j(i) of row j for any column i (wrapped row j), per channel
+// (C of them, the texture's): whole periods under repeat, the edge texel
+// continued under clamp, nothing beyond the texture under black, and under
+// mirror whole periods of 2 W texels, whose second half runs the row
+// backwards: R(W + k) = total + (total - R(W - k)) for k in [0, W].
+template <int C>
+Channels row_sum(const MipMap& mip, const RowPrefix& rp, PrefixCursor<C>& prefix, int i, int j) {
+    const int W = rp.width();
+    if (i >= 0 && i <= W) return prefix(i, j);
+    const Channels total = load_channels<C>(rp.total(j));
+    switch (mip.wrap_u()) {
+        case Wrap::Repeat: {
+            const int q = static_cast<int>(std::floor(static_cast<double>(i) / W));
+            return static_cast<double>(q) * total + prefix(i - q * W, j);
+        }
+        case Wrap::Clamp: {
+            const Channels edge = widen(mip.level(0).at(i < 0 ? 0 : W - 1, j));
+            return i < 0 ? static_cast<double>(i) * edge : total + static_cast<double>(i - W) * edge;
+        }
+        case Wrap::Black: return i < 0 ? Channels{0, 0, 0, 0} : total;
+        case Wrap::Mirror: {
+            const int q = static_cast<int>(std::floor(static_cast<double>(i) / (2 * W)));
+            const int r = i - q * 2 * W;  // in [0, 2 W)
+            if (r <= W) return static_cast<double>(2 * q) * total + prefix(r, j);
+            return static_cast<double>(2 * q + 2) * total - prefix(2 * W - r, j);
+        }
+    }
+    return total;  // not reached: every wrap is a case
 }
 
 // One edge p -> q of a loop, as walk_segment (coverage.h) sets it up: the cell
@@ -231,6 +246,8 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     const int W = rp.width();
     const bool ref_in_place = rp.stride() == 1 && i_ref >= 0 && i_ref <= W;
     const Wrap wrap_v = mip.wrap_v();
+    // Separate cursors for the two columns asked for at each row change.
+    PrefixCursor<C> prefix_i(rp, l0), prefix_ref(rp, l0);
     // Pieces walked: the cost, which follows the perimeter in texels (up to
     // about 2^31 within uv_limit), so it is counted in 64 bits and the walk
     // asks every 2^16 pieces whether to stop.
@@ -267,10 +284,8 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
             if (ref_in_place && i >= 0 && i <= W) {
                 at_i = load_channels<C>(rp.at(i, row)), at_ref = load_channels<C>(rp.at(i_ref, row));
             } else {
-                double sum[C], base[C];
-                row_sum<C>(mip, rp, i, row, sum);
-                row_sum<C>(mip, rp, i_ref, row, base);
-                at_i = load_channels<C>(sum), at_ref = load_channels<C>(base);
+                at_i = row_sum<C>(mip, rp, prefix_i, i, row);
+                at_ref = row_sum<C>(mip, rp, prefix_ref, i_ref, row);
             }
             D = (at_i - at_ref) - anchor_d * static_cast<double>(i - i_ref);
             read_texel(i, row);
