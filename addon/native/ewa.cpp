@@ -19,8 +19,11 @@
 #include <limits>
 
 #include "sampling.h"
+#include "simd.h"
 
 #include "isa_begin.h"
+
+#include "simd_isa.h"
 
 namespace ffmip::FFMIP_ISA_NS {
 
@@ -74,8 +77,15 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
     const double v_half = std::sqrt(S);
 
     const auto& lut = gaussian_lut();
-    std::array<double, 4> sum{0, 0, 0, 0};
+    constexpr int N = simd::kDoubleLanes;
+    using V = simd::Vec<double, N>;
+    double offsets[N];
+    for (int m = 0; m < N; ++m) offsets[m] = m;
+    const V lane = simd::load<N>(offsets);
+    using Channels = simd::Vec<double, 4>;
+    Channels sum = {0, 0, 0, 0};
     double weight = 0;
+    int64_t weighed = 0;  // texels, counted here and not through the reference
     for (int it = static_cast<int>(std::ceil(cy - v_half)), t1 = static_cast<int>(std::floor(cy + v_half)); it <= t1;
          ++it) {
         const double tt = it - cy;
@@ -84,25 +94,40 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
         const double mid = R * tt / S, half = std::sqrt(F * std::max(0.0, S - tt * tt)) / S;
         int row = it;
         const bool row_in = wrap_index(row, lv.height, mip.wrap_v());
-        for (int is = static_cast<int>(std::floor(cx + mid - half)), s1 = static_cast<int>(std::ceil(cx + mid + half));
-             is <= s1; ++is) {
-            const double ss = is - cx;
-            const double r2 = A * ss * ss + B * ss * tt + C * tt * tt;
-            if (!(r2 < 1)) continue;
-            ++texels;
-            const double w = lut[std::clamp(static_cast<int>(r2 * kLutSize), 0, kLutSize - 1)];
-            weight += w;
-            int col = is;
-            if (!row_in || !wrap_index(col, lv.width, mip.wrap_u())) continue;  // black: zero
-            const Color4& t = lv.at(col, row);
-            for (int c = 0; c < 4; ++c) sum[c] += w * t.v[c];
+        const int s0 = static_cast<int>(std::floor(cx + mid - half)), s1 = static_cast<int>(std::ceil(cx + mid + half));
+        // The row's texels without the wrap where the whole chord lies inside.
+        const Color4* in_place = row_in && lv.holds(s0, row, s1 - s0 + 1, 1) ? &lv.at(s0, row) - s0 : nullptr;
+        const double ctt = C * tt * tt;
+        // r^2 of N texels at once, each lane's arithmetic the scalar
+        // ((A ss) ss + (B ss) tt) + (C tt) tt; their weights added in column order.
+        for (int is0 = s0; is0 <= s1; is0 += N) {
+            const V ss = (static_cast<double>(is0) + lane) - cx;
+            const V r2 = (A * ss * ss + B * ss * tt) + ctt;
+            const auto inside = r2 < 1.0;
+            if (!simd::any<N>(inside)) continue;
+            // The LUT index: r2 kLutSize truncated and clamped, clamped first
+            // here (the same for r2 < 1), so that no lane overflows the int.
+            const V k = simd::min<N>(simd::max<N>(r2 * double(kLutSize), simd::splat<N>(0.0)),
+                                     simd::splat<N>(double(kLutSize - 1)));
+            for (int m = 0; m < N && is0 + m <= s1; ++m) {
+                if (!inside[m]) continue;
+                ++weighed;
+                const double w = lut[static_cast<int>(k[m])];
+                weight += w;
+                int col = is0 + m;
+                if (in_place) {
+                    sum += w * widen(in_place[col]);
+                } else if (row_in && wrap_index(col, lv.width, mip.wrap_u())) {
+                    sum += w * widen(lv.at(col, row));
+                }  // else black: zero
+            }
         }
     }
     // The unit disc lies inside the ellipse (M >= I), and a disc of radius 1
     // holds a texel centre, whose weight is positive.
     FFMIP_DCHECK(weight > 0);
-    for (double& c : sum) c /= weight;
-    return sum;
+    texels += weighed;
+    return {sum[0] / weight, sum[1] / weight, sum[2] / weight, sum[3] / weight};
 }
 
 }  // namespace

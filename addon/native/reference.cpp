@@ -17,11 +17,9 @@
 #include "sampling.h"
 #include "simd.h"
 
-#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
-#include <immintrin.h>
-#endif
-
 #include "isa_begin.h"
+
+#include "simd_isa.h"
 
 namespace ffmip::FFMIP_ISA_NS {
 
@@ -53,16 +51,6 @@ namespace {
 
 // A texel's channels in double, one a lane; lanes C and up are not read back.
 using Channels = simd::Vec<double, 4>;
-
-// A texel's channels widened to double (exact). GCC lowers the generic
-// conversion to two halves through memory; the AVX instruction is one.
-FFMIP_LANES_INLINE Channels widen(const Color4& t) {
-#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
-    return reinterpret_cast<Channels>(_mm256_cvtps_pd(reinterpret_cast<__m128>(t.v)));
-#else
-    return __builtin_convertvector(t.v, Channels);
-#endif
-}
 
 // C doubles from p in lanes 0 .. C-1, zero in the rest.
 template <int C>

@@ -1,0 +1,25 @@
+// Lane helpers that take the kernel copy's own instructions: include after
+// isa_begin.h (simd.h's helpers are compiled before it, for the baseline, and
+// cannot hold an AVX intrinsic). Each gives the bits of its generic form.
+#pragma once
+
+#include "color.h"
+#include "simd.h"
+
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+#include <immintrin.h>
+#endif
+
+namespace ffmip::FFMIP_ISA_NS {
+
+// A texel's four channels widened to double, exactly. GCC 12 lowers the
+// generic conversion to two halves through memory; the AVX instruction is one.
+FFMIP_LANES_INLINE simd::Vec<double, 4> widen(const Color4& t) {
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    return reinterpret_cast<simd::Vec<double, 4>>(_mm256_cvtps_pd(reinterpret_cast<__m128>(t.v)));
+#else
+    return __builtin_convertvector(t.v, simd::Vec<double, 4>);
+#endif
+}
+
+}  // namespace ffmip::FFMIP_ISA_NS
