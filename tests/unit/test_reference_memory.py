@@ -70,3 +70,18 @@ def test_sums_kept_every_16_columns_give_the_exact_box_mean(wrap):
     r = ffmip.filter(mip, q, mode="reference")
     for k in range(len(q)):
         np.testing.assert_allclose(r.colors[k], R.box_mean(mip.level(0), q[k], wrap, wrap), atol=2e-6)
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "black"])
+def test_sparse_sums_of_four_channels_on_thin_footprints(wrap):
+    # Four channels, 600 x 1024: sums at every column would take 19.7 MB, so
+    # they are kept every 16 columns. Thin footprints across the seams change
+    # row at nearly every piece and step both ways along rows, so the walk's
+    # cursors over the kept blocks (reference.cpp) start, extend and re-read
+    # blocks, left and right of the texture as well as inside.
+    h, w = 600, 1024
+    mip = ffmip.MipMap(random_texture(h, w, 4, seed=3), wrap)
+    q = convex_quads(30, w, h, seed=5, size=(0.2, 3.0), aspect=(4.0, 32.0), centre=(-0.01, 1.01))
+    r = ffmip.filter(mip, q, mode="reference")
+    for k in range(len(q)):
+        np.testing.assert_allclose(r.colors[k], R.box_mean(mip.level(0), q[k], wrap, wrap), atol=2e-6)
