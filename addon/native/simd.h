@@ -21,6 +21,9 @@
 #endif
 
 #define FFMIP_LANES_INLINE inline __attribute__((always_inline))
+// The same for a lambda, after its parameter list: the body of a loop that a
+// walk calls from more than one place, which GCC would otherwise leave a call.
+#define FFMIP_LANES_INLINE_ATTR __attribute__((always_inline))
 
 namespace ffmip::simd {
 
