@@ -22,8 +22,14 @@ namespace ffmip {
 // one grid cell [i, i+1] x [j, j+1], in order from p to q, each part's a the
 // previous part's b (the same point, bit for bit). Zero-length parts can occur
 // where the segment touches a grid line; they carry no area.
+// Always inlined: this header is compiled for the baseline, and an out-of-line
+// copy could not inline a kernel's piece (an AVX2 function: isa_begin.h), which
+// the walk then called through memory for every part.
 template <class Piece>
-void walk_segment(Vec2 p, Vec2 q, Piece&& piece) {
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((always_inline))
+#endif
+inline void walk_segment(Vec2 p, Vec2 q, Piece&& piece) {
     int i = static_cast<int>(std::floor(p.x)), j = static_cast<int>(std::floor(p.y));
     const int i_end = static_cast<int>(std::floor(q.x)), j_end = static_cast<int>(std::floor(q.y));
     int crossings = std::abs(i_end - i) + std::abs(j_end - j);
