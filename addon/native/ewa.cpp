@@ -159,7 +159,7 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
         return r;
     }
     // A footprint many periods wide has its centre periods away from the
-    // corners make_footprint shifted: whole periods off it (the same texels
+    // corners make_footprints shifted: whole periods off it (the same texels
     // through the wrap), so the ellipse's texels mostly lie inside the level.
     center = period_reduced(mip, center);
     const double lambda = std::clamp(std::log2(minor_len), 0.0, static_cast<double>(mip.levels() - 1));

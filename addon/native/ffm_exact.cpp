@@ -62,7 +62,7 @@ Sample FFMFilter::exact(const Footprint& fp) {
     Plan p;
     if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
     const int level = p.level;
-    // fp.uv is in canonical labels (make_footprint): the coverage sums run
+    // fp.uv is in canonical labels (make_footprints): the coverage sums run
     // in one order for every labelling, so the result is bit-identical
     // whatever the starting corner.
     const Quad q = at_level(q0, level);

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 
 #include "isa.h"
 #include "mipmap.h"
@@ -44,27 +43,6 @@ struct Footprint {
     }
 };
 
-// Whether |c[k]| <= limit for all 8 coordinates; false where one is NaN or Inf.
-inline bool all_within(const double* c, double limit) {
-#if defined(__GNUC__) || defined(__clang__)
-    // Two coordinates to a vector compare, one branch for all eight, where a
-    // scalar test per coordinate compiled to a branch each.
-    typedef double Double2 __attribute__((vector_size(16)));
-    typedef long long Mask2 __attribute__((vector_size(16)));
-    Double2 v[4];
-    std::memcpy(v, c, sizeof v);
-    const Mask2 abs_bits = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
-    const Double2 lim = {limit, limit};
-    Mask2 ok = ~Mask2{0, 0};
-    for (int k = 0; k < 4; ++k) ok &= (Double2)((Mask2)v[k] & abs_bits) <= lim;
-    return (ok[0] & ok[1]) != 0;
-#else
-    bool in_range = true;
-    for (int k = 0; k < 8; ++k) in_range &= std::fabs(c[k]) <= limit;
-    return in_range;
-#endif
-}
-
 // The whole periods (in UV) to take off an axis whose lowest point is at lo:
 // 1 a period under Repeat, 2 under Mirror (a texture and its mirror image),
 // none under the other wraps. Exact: floor, halving and doubling round nothing.
@@ -81,7 +59,7 @@ inline double period_shift(double lo, Wrap wrap) {
 // p less whole periods on each axis that repeats (repeat, mirror), into
 // [0, 1) ([0, 2) under mirror) but for rounding: the same point to a filter
 // that reads through the wrap. A large footprint's centre lies periods away
-// from its lowest corner, where make_footprint's shift leaves it.
+// from its lowest corner, where make_footprints' shift leaves it.
 inline Vec2 period_reduced(const MipMap& mip, Vec2 p) {
     return {p.x - period_shift(p.x, mip.wrap_u()), p.y - period_shift(p.y, mip.wrap_v())};
 }
@@ -177,9 +155,12 @@ FFMIP_LANES_INLINE Vec2Lanes<N> centers(const QuadLanes<N>& q) {
     return {crosses ? q.x[0] + d1x * t : mean_x, crosses ? q.y[0] + d1y * t : mean_y};
 }
 
-// make_footprint for quads i < count (count in [1, N]) at corners + 8 i, on N
-// lanes: valid[i] and fp[i] are what make_footprint gives quad i, the same
-// bits; an invalid one's fp[i] is all zeros (block code reads it in a lane).
+// Fills fp[i] for quads i < count (count in [1, N]) at corners + 8 i (4
+// corners, u then v each), on N lanes, the same bits in each lane as one pixel
+// alone: valid[i] is false where a corner is not finite or lies beyond 2^28
+// level-0 texels from the origin (uv_limit: texel indices would come close to
+// overflowing int), and an invalid one's fp[i] is all zeros (block code reads
+// it in a lane).
 template <int N>
 FFMIP_LANES_INLINE void make_footprints(const MipMap& mip, const double* corners, int count, Footprint* fp,
                                         bool* valid) {
@@ -188,9 +169,12 @@ FFMIP_LANES_INLINE void make_footprints(const MipMap& mip, const double* corners
     const D limit = simd::splat<N>(mip.uv_limit());
     simd::Mask<N> within = simd::abs<N>(q.x[0]) <= limit;
     for (int k = 0; k < 4; ++k) within &= (simd::abs<N>(q.x[k]) <= limit) & (simd::abs<N>(q.y[k]) <= limit);
-    // The shift as make_footprint's (its reasons there). The minima may differ
-    // from Quad::bounds() in the sign of a zero, which the shift and + 0.0
-    // leave without effect.
+    // Shift by whole periods so the corners sit near [0, 1] ([0, 2] under
+    // mirror): the filters then work close to the origin, where float texel
+    // coordinates are exact enough. The lowest corner decides: a minimum is
+    // exact, so the shift is the same for any starting corner. + 0.0 turns -0
+    // into +0: lex_less holds -0 and +0 equal, and the labelling chosen
+    // between such corners must not carry the sign on.
     const D lo_x = simd::min<N>(simd::min<N>(q.x[0], q.x[1]), simd::min<N>(q.x[2], q.x[3]));
     const D lo_y = simd::min<N>(simd::min<N>(q.y[0], q.y[1]), simd::min<N>(q.y[2], q.y[3]));
     const D su = period_shift<N>(lo_x, mip.wrap_u()), sv = period_shift<N>(lo_y, mip.wrap_v());
@@ -216,31 +200,6 @@ FFMIP_LANES_INLINE void make_footprints(const MipMap& mip, const double* corners
             fp[i].uv = canonical(shifted);
         }
     }
-}
-
-// Fills fp from 8 doubles (4 corners, u then v); false where a corner is not
-// finite or lies beyond 2^28 level-0 texels from the origin, where texel
-// indices would come close to overflowing int. One pixel at a time: the batch
-// loops take make_footprints above, which gives these bits.
-inline bool make_footprint(const MipMap& mip, const double* corners, Footprint& fp) {
-    if (!all_within(corners, mip.uv_limit())) return false;
-    Quad q;
-    for (int k = 0; k < 4; ++k) q.p[k] = {corners[2 * k], corners[2 * k + 1]};
-
-    // Shift by whole periods so the corners sit near [0, 1] ([0, 2] under
-    // mirror): the filters then work close to the origin, where float texel
-    // coordinates are exact enough.
-    // The lowest corner decides: a minimum is exact, so the shift is the same
-    // for any starting corner.
-    const Box box = q.bounds();
-    const double su = period_shift(box.lo_x, mip.wrap_u()), sv = period_shift(box.lo_y, mip.wrap_v());
-    // + 0.0 turns -0 into +0: lex_less holds -0 and +0 equal, and the
-    // labelling chosen between such corners must not carry the sign on.
-    for (Vec2& c : q.p) c = {(c.x - su) + 0.0, (c.y - sv) + 0.0};
-    // The labelling last, on the shifted corners, which are the same for any
-    // input labelling (the shift is the same).
-    fp.uv = canonical(q);
-    return true;
 }
 
 }  // namespace ffmip::FFMIP_ISA_NS

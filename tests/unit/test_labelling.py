@@ -1,5 +1,5 @@
 """Every mode gives the same bits for the eight labellings of a quad's corners
-(four starting corners, two orientations): footprint.h's make_footprint puts
+(four starting corners, two orientations): footprint.h's make_footprints puts
 every quad in one canonical labelling before any filter sees it. Also far from
 the origin, where the corners' float rounding differs by label."""
 
