@@ -9,6 +9,12 @@
 // kernel that calls them (this header is included before isa_begin.h); the
 // lane loops compile to single vector instructions (floor to roundpd, which
 // takes the kernels' -fno-trapping-math: CMakeLists.txt) at -O3.
+//
+// Adding a helper: write it with the vector operators (`b < a ? b : a`),
+// which GCC lowers to one instruction per register. Where the extensions
+// have no operator (floor, fabs), write a lane loop that the vectorizer turns
+// into one instruction, or the bit operation itself, as floor and abs below,
+// and read the AVX2 copy's assembly to check that it did.
 #pragma once
 
 #include <cmath>
