@@ -82,6 +82,22 @@ inline Color4 bilinear_in(const MipMap& mip, const Level& lv, const BilinearCell
     return lerp(bottom, top, ty);
 }
 
+// bilinear_in's interpolation where the cell lies inside its level
+// (cell.inside(lv)), the same bits, and counts no texels: both rows' texel
+// pairs, 32 bytes each, in one vector of two texels, so that the two lerps
+// along x are one ([bottom | top]) before the lerp along y.
+FFMIP_LANES_INLINE Color4 bilinear_inside(const Level& lv, const BilinearCell& cell) {
+    using F8 = simd::Vec<float, 8>;
+    const float* row0 = reinterpret_cast<const float*>(&lv.at(cell.i0, cell.j0));
+    const F8 r0 = simd::load<8>(row0), r1 = simd::load<8>(row0 + 4 * static_cast<size_t>(lv.width));
+    const F8 left = __builtin_shufflevector(r0, r1, 0, 1, 2, 3, 8, 9, 10, 11);
+    const F8 right = __builtin_shufflevector(r0, r1, 4, 5, 6, 7, 12, 13, 14, 15);
+    const F8 rows = left + (right - left) * cell.tx;  // lerp(row0[0], row0[1], tx) | the same in row1
+    const Lanes4 bottom = __builtin_shufflevector(rows, rows, 0, 1, 2, 3);
+    const Lanes4 top = __builtin_shufflevector(rows, rows, 4, 5, 6, 7);
+    return {bottom + (top - bottom) * cell.ty};
+}
+
 // Bilinear interpolation of level l at a UV point; adds its fetches to texels.
 inline Color4 bilinear_at(const MipMap& mip, int l, Vec2 uv, int32_t& texels) {
     const Level& lv = mip.level(l);
