@@ -83,19 +83,27 @@ inline Color4 bilinear_in(const MipMap& mip, const Level& lv, const BilinearCell
 }
 
 // bilinear_in's interpolation where the cell lies inside its level
-// (cell.inside(lv)), the same bits, and counts no texels: both rows' texel
-// pairs, 32 bytes each, in one vector of two texels, so that the two lerps
-// along x are one ([bottom | top]) before the lerp along y.
+// (cell.inside(lv)), the same bits, and counts no texels. Where registers
+// hold 8 floats, both rows' texel pairs, 32 bytes each, in one vector of two
+// texels, so that the two lerps along x are one ([bottom | top]) before the
+// lerp along y; with 4-float registers the lerps one texel at a time (the
+// wider vectors' shuffles split into single elements there).
 FFMIP_LANES_INLINE Color4 bilinear_inside(const Level& lv, const BilinearCell& cell) {
-    using F8 = simd::Vec<float, 8>;
-    const float* row0 = reinterpret_cast<const float*>(&lv.at(cell.i0, cell.j0));
-    const F8 r0 = simd::load<8>(row0), r1 = simd::load<8>(row0 + 4 * static_cast<size_t>(lv.width));
-    const F8 left = __builtin_shufflevector(r0, r1, 0, 1, 2, 3, 8, 9, 10, 11);
-    const F8 right = __builtin_shufflevector(r0, r1, 4, 5, 6, 7, 12, 13, 14, 15);
-    const F8 rows = left + (right - left) * cell.tx;  // lerp(row0[0], row0[1], tx) | the same in row1
-    const Lanes4 bottom = __builtin_shufflevector(rows, rows, 0, 1, 2, 3);
-    const Lanes4 top = __builtin_shufflevector(rows, rows, 4, 5, 6, 7);
-    return {bottom + (top - bottom) * cell.ty};
+    const Color4* row0 = &lv.at(cell.i0, cell.j0);
+    const Color4* row1 = row0 + lv.width;
+    if constexpr (simd::kDoubleLanes < 4) {
+        return lerp(lerp(row0[0], row0[1], cell.tx), lerp(row1[0], row1[1], cell.tx), cell.ty);
+    } else {
+        using F8 = simd::Vec<float, 8>;
+        const F8 r0 = simd::load<8>(reinterpret_cast<const float*>(row0));
+        const F8 r1 = simd::load<8>(reinterpret_cast<const float*>(row1));
+        const F8 left = __builtin_shufflevector(r0, r1, 0, 1, 2, 3, 8, 9, 10, 11);
+        const F8 right = __builtin_shufflevector(r0, r1, 4, 5, 6, 7, 12, 13, 14, 15);
+        const F8 rows = left + (right - left) * cell.tx;  // lerp(row0[0], row0[1], tx) | the same in row1
+        const Lanes4 bottom = __builtin_shufflevector(rows, rows, 0, 1, 2, 3);
+        const Lanes4 top = __builtin_shufflevector(rows, rows, 4, 5, 6, 7);
+        return {bottom + (top - bottom) * cell.ty};
+    }
 }
 
 // Bilinear interpolation of level l at a UV point; adds its fetches to texels.
