@@ -9,59 +9,143 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
+#include "simd.h"
 #include "vec2.h"
 
 namespace ffmip {
 
 // ---- Segment walk ----------------------------------------------------------
 
-// Calls piece(i, j, a, b) for each part a->b of the segment p->q that lies in
-// one grid cell [i, i+1] x [j, j+1], in order from p to q, each part's a the
+// A segment p -> q set up for the walk: the cell (i, j) of p, the grid lines
+// crossed to reach q's cell, and, where it crosses any, the parameter t along
+// the segment of its next vertical and horizontal crossing (tx, ty) and how far
+// apart those crossings are (step_x, step_y; infinite where it crosses none).
+struct SegmentWalk {
+    Vec2 p, q;
+    int i, j, crossings;
+    double dx, dy, tx, ty, step_x, step_y;
+};
+
+// The set-up of segment p -> q. A segment in one cell, as many of FFM's
+// collapsed midlines and of the tables' short edges are, is its one piece: its
+// crossing parameters and their four divisions are not computed (nor read).
+// Always inlined, as walk (below).
+FFMIP_LANES_INLINE SegmentWalk set_up_segment(Vec2 p, Vec2 q) {
+    SegmentWalk s;
+    s.p = p, s.q = q;
+    s.i = static_cast<int>(std::floor(p.x)), s.j = static_cast<int>(std::floor(p.y));
+    const int i_end = static_cast<int>(std::floor(q.x)), j_end = static_cast<int>(std::floor(q.y));
+    s.crossings = std::abs(i_end - s.i) + std::abs(j_end - s.j);
+    s.dx = q.x - p.x, s.dy = q.y - p.y;
+    if (s.crossings > 0) {
+        constexpr double inf = std::numeric_limits<double>::infinity();
+        s.tx = s.dx != 0 ? ((s.dx > 0 ? s.i + 1 : s.i) - p.x) / s.dx : inf;
+        s.ty = s.dy != 0 ? ((s.dy > 0 ? s.j + 1 : s.j) - p.y) / s.dy : inf;
+        s.step_x = s.dx != 0 ? 1.0 / std::fabs(s.dx) : inf;
+        s.step_y = s.dy != 0 ? 1.0 / std::fabs(s.dy) : inf;
+    }
+    return s;
+}
+
+// The set-ups of the n <= 4 edges v[k] -> v[(k + 1) % n] of a loop, edge k in
+// lane k of each array: stored as the lanes compute them (below), not
+// scattered one edge at a time.
+struct LoopWalk {
+    static constexpr int kLanes = 8;  // the widest kernel copy's simd::kDoubleLanes, and at least 4
+    double px[kLanes], py[kLanes], qx[kLanes], qy[kLanes], dx[kLanes], dy[kLanes];
+    double tx[kLanes], ty[kLanes], step_x[kLanes], step_y[kLanes];
+    int32_t i[kLanes], j[kLanes], crossings[kLanes];
+
+    // Edge k's set-up, as set_up_segment gives it.
+    FFMIP_LANES_INLINE SegmentWalk edge(int k) const {
+        return {{px[k], py[k]}, {qx[k], qy[k]}, i[k], j[k], crossings[k], dx[k], dy[k], tx[k], ty[k], step_x[k], step_y[k]};
+    }
+};
+
+// Sets up the n <= 4 edges of loop v into w, their floors and divisions in
+// lanes of N edges (simd.h), each lane's arithmetic set_up_segment's, so each
+// edge is split into the same pieces to the bit. Always inlined: the lanes
+// then take the calling kernel's instructions (a baseline copy of this
+// header's code could not).
+template <int N>
+FFMIP_LANES_INLINE void set_up_loop(const Vec2* v, int n, LoopWalk& w) {
+    static_assert(N <= LoopWalk::kLanes);
+    using V = simd::Vec<double, N>;
+    using I = simd::Vec<int32_t, N>;
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    for (int k0 = 0; k0 < n; k0 += N) {
+        double px[N], py[N], qx[N], qy[N];
+        for (int m = 0; m < N; ++m) {
+            const int k = std::min(k0 + m, n - 1);  // lanes past the last edge repeat it
+            const int k1 = k + 1 < n ? k + 1 : 0;
+            px[m] = v[k].x, py[m] = v[k].y, qx[m] = v[k1].x, qy[m] = v[k1].y;
+        }
+        const V p_x = simd::load<N>(px), p_y = simd::load<N>(py), q_x = simd::load<N>(qx), q_y = simd::load<N>(qy);
+        const V fpx = simd::floor<N>(p_x), fpy = simd::floor<N>(p_y);
+        const V fqx = simd::floor<N>(q_x), fqy = simd::floor<N>(q_y);
+        const V dx = q_x - p_x, dy = q_y - p_y;
+        const V zero = simd::splat<N>(0.0), one = simd::splat<N>(1.0), infs = simd::splat<N>(inf);
+        // (dx > 0 ? i + 1 : i) - p.x over dx: i + 1 is exact in double (|i| <= 2^28).
+        const V tx = simd::select<N>(dx != zero, (simd::select<N>(dx > zero, fpx + one, fpx) - p_x) / dx, infs);
+        const V ty = simd::select<N>(dy != zero, (simd::select<N>(dy > zero, fpy + one, fpy) - p_y) / dy, infs);
+        const V step_x = simd::select<N>(dx != zero, one / simd::abs<N>(dx), infs);
+        const V step_y = simd::select<N>(dy != zero, one / simd::abs<N>(dy), infs);
+        // Cells and crossings are whole numbers below 2^30: exact in double,
+        // and converted to int as static_cast does.
+        const V crossings = simd::abs<N>(fqx - fpx) + simd::abs<N>(fqy - fpy);
+        simd::store<N>(w.px + k0, p_x), simd::store<N>(w.py + k0, p_y);
+        simd::store<N>(w.qx + k0, q_x), simd::store<N>(w.qy + k0, q_y);
+        simd::store<N>(w.dx + k0, dx), simd::store<N>(w.dy + k0, dy);
+        simd::store<N>(w.tx + k0, tx), simd::store<N>(w.ty + k0, ty);
+        simd::store<N>(w.step_x + k0, step_x), simd::store<N>(w.step_y + k0, step_y);
+        simd::store<N>(w.i + k0, __builtin_convertvector(fpx, I));
+        simd::store<N>(w.j + k0, __builtin_convertvector(fpy, I));
+        simd::store<N>(w.crossings + k0, __builtin_convertvector(crossings, I));
+    }
+}
+
+// Calls piece(i, j, a, b) for each part a->b of segment s that lies in one
+// grid cell [i, i+1] x [j, j+1], in order from p to q, each part's a the
 // previous part's b (the same point, bit for bit). Zero-length parts can occur
 // where the segment touches a grid line; they carry no area.
 // Always inlined: this header is compiled for the baseline, and an out-of-line
 // copy could not inline a kernel's piece (an AVX2 function: isa_begin.h), which
-// the walk then called through memory for every part.
+// the walk then called through memory for every part. (Nor can the walk force
+// a kernel's piece inline into itself, as always_inline would: a kernel whose
+// piece must inline at both calls below flattens itself.)
 template <class Piece>
-#if defined(__GNUC__) || defined(__clang__)
-__attribute__((always_inline))
-#endif
-inline void walk_segment(Vec2 p, Vec2 q, Piece&& piece) {
-    int i = static_cast<int>(std::floor(p.x)), j = static_cast<int>(std::floor(p.y));
-    const int i_end = static_cast<int>(std::floor(q.x)), j_end = static_cast<int>(std::floor(q.y));
-    int crossings = std::abs(i_end - i) + std::abs(j_end - j);
-    Vec2 a = p;
-    // A segment in one cell, as many of FFM's collapsed midlines and of the
-    // tables' short edges are, is its one piece: no crossing parameters and
-    // their four divisions.
-    if (crossings > 0) {
-        const double dx = q.x - p.x, dy = q.y - p.y;
-        const int si = dx > 0 ? 1 : -1, sj = dy > 0 ? 1 : -1;
-        constexpr double inf = std::numeric_limits<double>::infinity();
-        // Parameter t of the next vertical and horizontal grid-line crossing.
-        double tx = dx != 0 ? ((dx > 0 ? i + 1 : i) - p.x) / dx : inf;
-        double ty = dy != 0 ? ((dy > 0 ? j + 1 : j) - p.y) / dy : inf;
-        const double step_x = dx != 0 ? 1.0 / std::fabs(dx) : inf;
-        const double step_y = dy != 0 ? 1.0 / std::fabs(dy) : inf;
-        while (crossings-- > 0) {
+FFMIP_LANES_INLINE void walk(const SegmentWalk& s, Piece&& piece) {
+    int i = s.i, j = s.j;
+    Vec2 a = s.p;
+    if (s.crossings > 0) {
+        const int si = s.dx > 0 ? 1 : -1, sj = s.dy > 0 ? 1 : -1;
+        double tx = s.tx, ty = s.ty;
+        for (int c = s.crossings; c > 0; --c) {
             const bool cross_x = tx <= ty;
             const double t = std::min(cross_x ? tx : ty, 1.0);
-            const Vec2 b{p.x + dx * t, p.y + dy * t};
+            const Vec2 b{s.p.x + s.dx * t, s.p.y + s.dy * t};
             piece(i, j, a, b);
             a = b;
             if (cross_x) {
                 i += si;
-                tx += step_x;
+                tx += s.step_x;
             } else {
                 j += sj;
-                ty += step_y;
+                ty += s.step_y;
             }
         }
     }
-    piece(i, j, a, q);
+    piece(i, j, a, s.q);
+}
+
+// walk over segment p -> q.
+template <class Piece>
+FFMIP_LANES_INLINE void walk_segment(Vec2 p, Vec2 q, Piece&& piece) {
+    walk(set_up_segment(p, q), piece);
 }
 
 // Twice the signed area, taken about the first vertex: far from the origin the

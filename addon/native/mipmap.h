@@ -77,10 +77,10 @@ struct Level {
 // R_j(i) = the sum of texels (m, j) for m < i, per channel, added in order of
 // m. Kept at every column where that takes at most kFullBytes; on a larger
 // texture only every 16 columns and at each row's end (8 bytes per channel per
-// 16 texels, not per texel: docs/memory.md), and sum() adds the at most 15
-// texels after the kept column before i in the same order, so it returns the
-// bits a sum kept at every column would. (Every column's sums spare those
-// additions where the walk changes row at every step, as on thin footprints.)
+// 16 texels, not per texel: docs/memory.md), and extend() adds the at most 15
+// texels after a kept column in the same order, so it gives the bits a sum kept
+// at every column would. (Every column's sums spare those additions where the
+// walk changes row at every step, as on thin footprints.)
 class RowPrefix {
   public:
     static constexpr size_t kFullBytes = size_t{16} << 20;  // every column's sums up to this
@@ -95,20 +95,28 @@ class RowPrefix {
     // Columns from one kept sum to the next: 1 or 2^kSparseShift.
     int stride() const { return 1 << shift_; }
 
-    // R_j(i) for i in [0, width] into out[0 .. C), C = the channel count.
-    template <int C>
-    void sum(int i, int j, double* out) const {
-        FFMIP_DCHECK(C == channels_ && i >= 0 && i <= width() && j >= 0 && j < height());
-        if (i == width()) {
-            std::copy_n(total(j), C, out);
-            return;
-        }
-        const int k = i >> shift_;
-        std::copy_n(&kept_[(static_cast<size_t>(j) * per_row_ + k) * C], C, out);
-        for (int m = k << shift_; m < i; ++m) {
-            const Color4& t = level0_.at(m, j);
-            for (int c = 0; c < C; ++c) out[c] += t.v[c];
-        }
+    // The kept column at or before column i (i >= 0).
+    int kept_column(int i) const { return i >> shift_ << shift_; }
+    // R_j(kept_column(i)) for i in [0, width), channels values.
+    const double* kept(int i, int j) const {
+        FFMIP_DCHECK(i >= 0 && i < width() && j >= 0 && j < height());
+        return &kept_[(static_cast<size_t>(j) * per_row_ + (i >> shift_)) * channels_];
+    }
+    // The running sums after column m of row j: given part[from] = R_j(m +
+    // from), sets part[k] = R_j(m + k) for k in (from, to] (m + to <= width),
+    // each part[k - 1] plus texel (m + k - 1, j): the chain of additions, in
+    // order of column, that the kept sums come from, so from a kept sum each is
+    // the sum kept at every column would hold, to the bit. S holds a sum's
+    // channels (in lanes), and widen(texel) gives a texel as an S. Always
+    // inlined: this header is compiled for the baseline, and an out-of-line
+    // copy could not inline a kernel's widen.
+    template <class S, class Widen>
+#if defined(__GNUC__) || defined(__clang__)
+    __attribute__((always_inline))
+#endif
+    void extend(int m, int j, int from, int to, S* part, Widen&& widen) const {
+        FFMIP_DCHECK(m >= 0 && m + to <= width() && j >= 0 && j < height());
+        for (int k = from; k < to; ++k) part[k + 1] = part[k] + widen(level0_.at(m + k, j));
     }
     // R_j(i) in place, for i in [0, width], where stride() is 1.
     const double* at(int i, int j) const {

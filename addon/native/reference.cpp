@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <limits>
 
 #include "coverage.h"
 #include "parallel.h"
@@ -60,34 +59,34 @@ FFMIP_LANES_INLINE Channels load_channels(const double* p) {
     return v;
 }
 
-// Running sums R_j(i) for columns i in [0, W] of a level-0 row j, as
-// RowPrefix::sum gives them. A sparse RowPrefix adds up to 15 texels after a
-// kept sum for each; the walk asks for neighbouring columns of a row in turn,
-// so the cursor keeps the partial sums of the block of columns it last added
-// up and extends them as far as asked: each column's sum is the same chain of
-// additions in the same order, each addition made once per block visit.
+// Running sums R_j(i) for columns i in [0, W] of a level-0 row j, as a
+// RowPrefix kept at every column holds them. A sparse RowPrefix keeps one every
+// 16 columns and the texels after it are added (RowPrefix::extend); the walk
+// asks for neighbouring columns of a row in turn, so the cursor keeps the
+// partial sums of the block of columns it last added up and extends them as
+// far as asked, each addition made once per block visit.
 template <int C>
 class PrefixCursor {
   public:
-    PrefixCursor(const RowPrefix& rp, const Level& l0) : rp_(rp), l0_(l0), stride_(rp.stride()) {}
+    PrefixCursor(const RowPrefix& rp) : rp_(rp), stride_(rp.stride()) {}
 
     Channels operator()(int i, int j) {
         if (stride_ == 1) return load_channels<C>(rp_.at(i, j));
         if (i == rp_.width()) return load_channels<C>(rp_.total(j));
-        const int m0 = i & -stride_;  // the kept column at or before i
+        const int m0 = rp_.kept_column(i);
         if (j != row_ || m0 != m0_) {
-            double kept[C];
-            rp_.sum<C>(m0, j, kept);
             row_ = j, m0_ = m0, filled_ = 0;
-            part_[0] = load_channels<C>(kept);
+            part_[0] = load_channels<C>(rp_.kept(i, j));
         }
-        for (; filled_ < i - m0; ++filled_) part_[filled_ + 1] = part_[filled_] + widen(l0_.at(m0 + filled_, j));
+        if (filled_ < i - m0) {
+            rp_.extend(m0, j, filled_, i - m0, part_, [](const Color4& t) { return widen(t); });
+            filled_ = i - m0;
+        }
         return part_[i - m0];
     }
 
   private:
     const RowPrefix& rp_;
-    const Level& l0_;
     const int stride_;
     int row_ = -1, m0_ = 0, filled_ = 0;  // part_[0 .. filled_] = R_row(m0_ .. m0_ + filled_)
     Channels part_[1 << RowPrefix::kSparseShift];
@@ -123,82 +122,12 @@ Channels row_sum(const MipMap& mip, const RowPrefix& rp, PrefixCursor<C>& prefix
     return total;  // not reached: every wrap is a case
 }
 
-// One edge p -> q of a loop, as walk_segment (coverage.h) sets it up: the cell
-// of p, the grid lines crossed to reach q's, and where (parameter t along the
-// edge) it crosses the next vertical and horizontal line, and how far apart
-// those crossings are.
-struct EdgeWalk {
-    Vec2 p, q;
-    int i, j, crossings;
-    double dx, dy, tx, ty, step_x, step_y;
-};
-
-// The walks of the n edges v[k] -> v[(k + 1) % n] of a loop (n <= 4), their
-// floors and divisions in lanes of N edges: each lane's arithmetic is
-// walk_segment's for its edge, so each edge is split into the same pieces to
-// the bit. Where an edge crosses no line its t's and steps are not read.
-template <int N>
-void set_up_edges(const Vec2* v, int n, EdgeWalk* e) {
-    using V = simd::Vec<double, N>;
-    constexpr double inf = std::numeric_limits<double>::infinity();
-    for (int k0 = 0; k0 < n; k0 += N) {
-        double px[N], py[N], qx[N], qy[N];
-        for (int m = 0; m < N; ++m) {
-            const int k = std::min(k0 + m, n - 1);  // lanes past the last edge repeat it
-            px[m] = v[k].x, py[m] = v[k].y, qx[m] = v[(k + 1) % n].x, qy[m] = v[(k + 1) % n].y;
-        }
-        const V p_x = simd::load<N>(px), p_y = simd::load<N>(py), q_x = simd::load<N>(qx), q_y = simd::load<N>(qy);
-        const V fpx = simd::floor<N>(p_x), fpy = simd::floor<N>(p_y);
-        const V fqx = simd::floor<N>(q_x), fqy = simd::floor<N>(q_y);
-        const V dx = q_x - p_x, dy = q_y - p_y;
-        const V zero = simd::splat<N>(0.0), one = simd::splat<N>(1.0), infs = simd::splat<N>(inf);
-        // (dx > 0 ? i + 1 : i) - p.x over dx: i + 1 is exact in double (|i| <= 2^28).
-        const V tx = simd::select<N>(dx != zero, (simd::select<N>(dx > zero, fpx + one, fpx) - p_x) / dx, infs);
-        const V ty = simd::select<N>(dy != zero, (simd::select<N>(dy > zero, fpy + one, fpy) - p_y) / dy, infs);
-        const V step_x = simd::select<N>(dx != zero, one / simd::abs<N>(dx), infs);
-        const V step_y = simd::select<N>(dy != zero, one / simd::abs<N>(dy), infs);
-        for (int m = 0; m < N && k0 + m < n; ++m) {
-            EdgeWalk& w = e[k0 + m];
-            w.p = {px[m], py[m]}, w.q = {qx[m], qy[m]};
-            w.i = static_cast<int>(fpx[m]), w.j = static_cast<int>(fpy[m]);
-            w.crossings = std::abs(static_cast<int>(fqx[m]) - w.i) + std::abs(static_cast<int>(fqy[m]) - w.j);
-            w.dx = dx[m], w.dy = dy[m], w.tx = tx[m], w.ty = ty[m], w.step_x = step_x[m], w.step_y = step_y[m];
-        }
-    }
-}
-
-// Calls piece(i, j, a, b) for each part a -> b of the edge that lies in one
-// cell (i, j), in order, as walk_segment does for the same edge. Here rather
-// than through walk_segment: a header template is compiled for the baseline,
-// and could not take this copy's piece inline.
-template <class Piece>
-FFMIP_LANES_INLINE void walk_edge(const EdgeWalk& e, Piece&& piece) {
-    int i = e.i, j = e.j;
-    Vec2 a = e.p;
-    if (e.crossings > 0) {
-        const int si = e.dx > 0 ? 1 : -1, sj = e.dy > 0 ? 1 : -1;
-        double tx = e.tx, ty = e.ty;
-        for (int c = e.crossings; c > 0; --c) {
-            const bool cross_x = tx <= ty;
-            const double t = std::min(cross_x ? tx : ty, 1.0);
-            const Vec2 b{e.p.x + e.dx * t, e.p.y + e.dy * t};
-            piece(i, j, a, b);
-            a = b;
-            if (cross_x) {
-                i += si;
-                tx += e.step_x;
-            } else {
-                j += sj;
-                ty += e.step_y;
-            }
-        }
-    }
-    piece(i, j, a, e.q);
-}
-
-// sample_reference for a texture of C channels.
+// sample_reference for a texture of C channels. Flattened: the edge walk
+// (coverage.h) is compiled for the baseline and cannot force the piece below,
+// this copy's code, inline into itself; inlined here, it and the piece it
+// calls at two places all are.
 template <int C>
-Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
+__attribute__((flatten)) Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     const Vec2 s = texel_scale(mip, 0);
     const Quad q = fp.uv.scaled(s.x, s.y);
     const QuadRegion region = quad_region(q);
@@ -235,7 +164,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     const bool ref_in_place = rp.stride() == 1 && i_ref >= 0 && i_ref <= W;
     const Wrap wrap_v = mip.wrap_v();
     // Separate cursors for the two columns asked for at each row change.
-    PrefixCursor<C> prefix_i(rp, l0), prefix_ref(rp, l0);
+    PrefixCursor<C> prefix_i(rp), prefix_ref(rp);
     // Pieces walked: the cost, which follows the perimeter in texels (up to
     // about 2^31 within uv_limit), so it is counted in 64 bits and the walk
     // asks every 2^16 pieces whether to stop.
@@ -248,7 +177,7 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
         const Color4 t = i >= 0 && i < W ? l0.at(i, row) : mip.texel(0, i, row);
         t_minus_a = widen(t) - anchor_d;
     };
-    auto piece = [&](int i, int j, Vec2 a, Vec2 b) FFMIP_LANES_INLINE_ATTR {
+    auto piece = [&](int i, int j, Vec2 a, Vec2 b) {
         const double dy = (b.y - a.y) * sign;
         if ((++pieces & 0xffff) == 0) check_interrupt();
         if (dy == 0) return;
@@ -284,10 +213,10 @@ Sample reference_box_mean(const MipMap& mip, const Footprint& fp) {
     for (int l = 0; l < region.loops; ++l) {
         const Vec2* v = region.v[l];
         const int n = region.count[l];
-        sign = signed_area2(v, n) > 0 ? 1.0 : -1.0;
-        EdgeWalk edges[4];
-        set_up_edges<simd::kDoubleLanes>(v, n, edges);
-        for (int k = 0; k < n; ++k) walk_edge(edges[k], piece);
+        sign = region.area2[l] > 0 ? 1.0 : -1.0;
+        LoopWalk edges;
+        set_up_loop<simd::kDoubleLanes>(v, n, edges);
+        for (int k = 0; k < n; ++k) walk(edges.edge(k), piece);
     }
     Sample r;
     r.path = FilterPath::Reference;
