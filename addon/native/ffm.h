@@ -51,21 +51,36 @@ class FFMFilter {
         int extent[2] = {}; // grid positions the snapped corners span along u, v, minus one
     };
 
-    // FFM as the paper describes it, in two steps: prepare() plans a pixel and
-    // asks for its window's rows, finish() filters it. A batch prepares each
-    // pixel one ahead of finishing it: a pixel's work is longer than the
-    // processor looks ahead, so without this the window's first load waited
-    // on memory in every pixel of a random set.
-    struct Pending {
-        Footprint fp;  // filled by the batch
-        Quad q0;       // fp in level-0 texels
-        Plan plan;
-        bool planned;  // false: the window fits at no level
+    // Eq 9's two table shapes around a footprint's a* (indices into shapes_),
+    // eq 11's level of each, and whether the second's aspect is the nearer.
+    struct Candidates {
+        int i0, i1, level0, level1;
+        bool second_nearer;
     };
-    void prepare(Pending& next) const;
-    Sample finish(const Pending& pending);
 
-    // The adaptive policy (section 3) in the same two steps: prepare_adaptive()
+    // FFM on a block of N pixels (filter.cpp's run_blocks, N a multiple of
+    // simd::kDoubleLanes): plan() works out the block's levels and windows,
+    // their bounds and candidate shapes in lanes and the snapping per pixel,
+    // prefetch(k) asks for pixel k's window, finish(k) filters it. The fp
+    // the plan is given must stay in place until the block is finished.
+    template <int N>
+    struct Plans {
+        const Footprint* fp = nullptr;  // the block's footprints
+        Quad q0[N];                     // fp[k] in level-0 texels
+        Plan window[N];
+        bool planned[N];                // false: the window fits at no level
+
+        void plan(const FFMFilter& f, const Footprint* block) {
+            fp = block;
+            f.plan_block(block, N, q0, window, planned);
+        }
+        void prefetch(const FFMFilter& f, int k) const {
+            if (planned[k]) f.prefetch_window(window[k]);
+        }
+        Sample finish(FFMFilter& f, int k) const { return f.finish(fp[k], planned[k], window[k], q0[k]); }
+    };
+
+    // The adaptive policy (section 3) in two steps: prepare_adaptive()
     // picks the pixel's filter and asks for the texels it reads first (the
     // bilinear or trilinear taps, or FFM's window), finish_adaptive() filters.
     struct AdaptivePending : TrilinearPending {  // lambda, uv: the trilinear step's
@@ -76,6 +91,18 @@ class FFMFilter {
     };
     void prepare_adaptive(AdaptivePending& next) const;
     Sample finish_adaptive(const AdaptivePending& pending);
+    // The adaptive policy on a block of N pixels, as Plans: each pixel
+    // prepared on its own (prepare_adaptive asks for its texels).
+    template <int N>
+    struct AdaptivePlans {
+        AdaptivePending pending[N];
+
+        void plan(const FFMFilter& f, const Footprint* block) {
+            for (int k = 0; k < N; ++k) pending[k].fp = block[k], f.prepare_adaptive(pending[k]);
+        }
+        void prefetch(const FFMFilter&, int) const {}
+        Sample finish(FFMFilter& f, int k) const { return f.finish_adaptive(pending[k]); }
+    };
     Sample exact(const Footprint& fp);
     // 0: the paper's structure holds both triangles, 1: it misses one, 2: no
     // table lookup (the window fits at no level).
@@ -83,6 +110,20 @@ class FFMFilter {
 
   private:
     bool plan(const Quad& q0, bool fit, Plan& p) const;
+    // Plans::plan: fp[0..n) to q0[0..n) and their plans (n a multiple of
+    // simd::kDoubleLanes, at most 16).
+    void plan_block(const Footprint* fp, int n, Quad* q0, Plan* window, bool* planned) const;
+    // The plan of footprint k of the lanes r (ffm_plan.cpp's PlanLanes), q0
+    // in level-0 texels: eq 11's level, or with fit the level the search
+    // found first, or search()'s.
+    template <class Lanes>
+    bool finish_plan(const Quad& q0, const Lanes& r, int k, bool fit, Plan& p) const;
+    // The fit step's search for q0 with candidates c, from level `from` on.
+    bool search(const Quad& q0, const Candidates& c, int from, Plan& p) const;
+    // p's shape and level.
+    void choose(int shape, int l, Plan& p) const;
+    // Plans::finish: the planned window's sample, or trilinear where none fits.
+    Sample finish(const Footprint& fp, bool planned, const Plan& p, const Quad& q0);
     // Asks for the rows of p's window, where it lies inside the level (across
     // an edge the wrap rules read it, texel by texel).
     void prefetch_window(const Plan& p) const;

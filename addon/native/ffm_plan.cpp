@@ -11,7 +11,9 @@
 #endif
 
 #include "ffm_internal.h"
+#include "footprint.h"
 #include "log2.h"
+#include "simd.h"
 
 #include "isa_begin.h"
 
@@ -122,7 +124,7 @@ FFMFilter::FFMFilter(const MipMap& mip, const FilterOptions& opt)
 }
 
 // ---- Level and window (eqs 8-11, fit step) ---------------------------------------
-
+//
 // Eq 9's rounding, decided: of the two table shapes around eq 8's
 // a = sqrt(M f), the one whose window reaches the finer level; on equal
 // levels the one whose aspect is nearer the bounding box's. (The level
@@ -131,61 +133,183 @@ FFMFilter::FFMFilter(const MipMap& mip, const FilterOptions& opt)
 // snapped corner (a snapped footprint can straddle one texel more than
 // u / 2^level), or, with I, may start one level finer; without it, eq 11's
 // level stands.
-bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
-    const Box box = q0.bounds();
+//
+// The fit step's search starts at eq 11's level, where the unsnapped box fits
+// the window, except that rounding to the nearest grid corner (I) can shrink an
+// extent by up to a texel, so an I window one level finer may hold the snapped
+// corners. Never two: the extent doubles a level down and is over a/2 at eq 11's.
+// The candidates and the search's first level are worked out in lanes
+// (plan_lanes), the rare further levels per footprint (FFMFilter::search).
+
+namespace {
+
+// What plan_lanes leaves for N footprints, footprint k's in element k: the
+// candidates, the first level the search tries and the corners snapped there.
+template <int N>
+struct PlanLanes {
+    int64_t i0[N], i1[N], level0[N], level1[N], second_nearer[N];
+    int64_t start[N];         // the search's first level
+    int64_t ok0[N], ok1[N];   // whether candidate 0 (1) holds the corners at start (all bits set) or not (0)
+    int32_t gx[4][N], gy[4][N], x0[N], y0[N], w[N], h[N];  // the corners snapped at start (Snapped)
+
+    FFMFilter::Candidates candidates(int k) const {
+        return {static_cast<int>(i0[k]), static_cast<int>(i1[k]), static_cast<int>(level0[k]),
+                static_cast<int>(level1[k]), second_nearer[k] != 0};
+    }
+    Snapped snapped(int k) const {
+        Snapped s;
+        for (int c = 0; c < 4; ++c) s.gx[c] = gx[c][k], s.gy[c] = gy[c][k];
+        s.x0 = x0[k], s.y0 = y0[k], s.w = w[k], s.h = h[k];
+        return s;
+    }
+};
+
+// The plan's steps in lanes for the L footprints q (level-0 texels), into
+// element g on of r; M the window's texels, shapes (a, M / a) for
+// a = 2^(i+1), i = 0 .. last, levels 0 .. top scaled by level_scale. Every
+// shape's a, b and their ratios are powers of two, made from their exponents;
+// the arithmetic is search()'s and snap()'s, lane by lane.
+template <int L, int N>
+FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int top, const Vec2* level_scale,
+                                   Snapping snapping, PlanLanes<N>& r, int g) {
+    using D = simd::Vec<double, L>;
+    using I = simd::Vec<int64_t, L>;
+    using U = simd::Vec<uint64_t, L>;
+    using I32 = simd::Vec<int32_t, L>;
+    auto lo = [](const D* v) { return simd::min<L>(simd::min<L>(v[0], v[1]), simd::min<L>(v[2], v[3])); };
+    auto hi = [](const D* v) { return simd::max<L>(simd::max<L>(v[0], v[1]), simd::max<L>(v[2], v[3])); };
+    auto imin = [](const auto& a, const auto& b) { return b < a ? b : a; };  // std::min
+    auto imax = [](const auto& a, const auto& b) { return a < b ? b : a; };  // std::max
     // Guard: a footprint with no extent on an axis has the extent of a tiny
-    // one (which also keeps the ratios below normal numbers for floor_log2).
-    const double du = std::max(box.hi_x - box.lo_x, 1e-9), dv = std::max(box.hi_y - box.lo_y, 1e-9);
+    // one (which also keeps the ratios below normal numbers for the exponents).
+    const D tiny = simd::splat<L>(1e-9);
+    const D du = simd::max<L>(hi(q.x) - lo(q.x), tiny), dv = simd::max<L>(hi(q.y) - lo(q.y), tiny);
+    // Biased exponents (floor(log2 x) + 1023) of finite, normal x > 0.
+    auto biased_exponent = [](const D& x) { return (I)(((U)x >> 52) & 0x7ff); };
+    auto pow2 = [](const I& k) { return (D)((k + 1023) << 52); };  // 2^k, |k| < 1023
+    const I top_i = simd::splat<L>(int64_t{top}), last_i = simd::splat<L>(int64_t{last});
+    const I zero = simd::splat<L>(int64_t{0}), one = simd::splat<L>(int64_t{1});
+    // floor(log2(a*) - 1) = floor(floor(log2(M du / dv)) / 2) - 1, with
+    // floor(e / 2) = floor((e + 1024) / 2) - 512 from the biased exponent e + 1023 >= 1.
+    const I e = biased_exponent(static_cast<double>(M) * du / dv);
+    const I i0 = imin(imax(((e + 1) >> 1) - 513, zero), last_i);
+    // Where a* is off the end of the shapes, the last one twice.
+    const I i1 = imin(i0 + 1, last_i);
+    const I log2_M = simd::splat<L>(int64_t{floor_log2(M)});
+    const D rho = dv / du, inv_rho = 1 / rho;
+    // Eq 11's level of shape i, and its aspect error.
+    auto level_of = [&](const I& i) {
+        const I log2_a = i + 1, log2_b = log2_M - log2_a;
+        const D need = simd::max<L>(du * pow2(-log2_a), dv * pow2(-log2_b));
+        // ceil(log2 need): the exponent, one more where the mantissa has bits.
+        const U bits = (U)need;
+        const I ceil_log2 = biased_exponent(need) - 1023 - (I)((bits & ((uint64_t(1) << 52) - 1)) != 0);
+        return need > 1.0 ? imin(ceil_log2, top_i) : zero;
+    };
+    auto aspect = [&](const I& i) {
+        const I log2_a = i + 1, log2_b = log2_M - log2_a;
+        return simd::max<L>(pow2(log2_a - log2_b) * rho, pow2(log2_b - log2_a) * inv_rho);
+    };
+    const I level0 = level_of(i0), level1 = level_of(i1);
+    simd::store<L>(r.i0 + g, i0), simd::store<L>(r.i1 + g, i1);
+    simd::store<L>(r.level0 + g, level0), simd::store<L>(r.level1 + g, level1);
+    simd::store<L>(r.second_nearer + g, (I)(aspect(i1) < aspect(i0)));
+
+    // The search's first level, and the corners snapped there (snap()).
+    const int64_t slack = snapping == Snapping::Integer ? 1 : 0;
+    const I start = imax(imin(level0, level1) - slack, zero);
+    D sx, sy;
+    for (int i = 0; i < L; ++i) sx[i] = level_scale[start[i]].x, sy[i] = level_scale[start[i]].y;
+    const double offset = snapping == Snapping::Midpoint ? 0.0 : 0.5;
+    I32 gx[4], gy[4];
+    for (int c = 0; c < 4; ++c) {
+        gx[c] = __builtin_convertvector(simd::floor<L>(q.x[c] * sx + offset), I32);
+        gy[c] = __builtin_convertvector(simd::floor<L>(q.y[c] * sy + offset), I32);
+        simd::store<L>(r.gx[c] + g, gx[c]), simd::store<L>(r.gy[c] + g, gy[c]);
+    }
+    const I32 x0 = imin(imin(gx[0], gx[1]), imin(gx[2], gx[3])), y0 = imin(imin(gy[0], gy[1]), imin(gy[2], gy[3]));
+    const I32 w = imax(imax(gx[0], gx[1]), imax(gx[2], gx[3])) - x0;
+    const I32 h = imax(imax(gy[0], gy[1]), imax(gy[2], gy[3])) - y0;
+    simd::store<L>(r.start + g, start);
+    simd::store<L>(r.x0 + g, x0), simd::store<L>(r.y0 + g, y0), simd::store<L>(r.w + g, w), simd::store<L>(r.h + g, h);
+    // fits() for each candidate's grid (snap_positions: a or a + 1 positions).
+    const I w64 = __builtin_convertvector(w, I), h64 = __builtin_convertvector(h, I);
+    auto holds = [&](const I& i, const I& level) {
+        const I a = one << (i + 1), b = simd::splat<L>(int64_t{M}) >> (i + 1);
+        return (level <= start + slack) & (w64 < a + slack) & (h64 < b + slack);
+    };
+    simd::store<L>(r.ok0 + g, (I)holds(i0, level0)), simd::store<L>(r.ok1 + g, (I)holds(i1, level1));
+}
+
+}  // namespace
+
+template <class Lanes>
+FFMIP_LANES_INLINE bool FFMFilter::finish_plan(const Quad& q0, const Lanes& r, int k, bool fit, Plan& best) const {
+    const Candidates c = r.candidates(k);
+    const Shape* shapes = shapes_.data();
+    if (!fit) {
+        const bool second = c.level1 < c.level0 || (c.level1 == c.level0 && c.second_nearer);
+        choose(second ? c.i1 : c.i0, second ? c.level1 : c.level0, best);
+        return true;
+    }
+    if (r.ok0[k] || r.ok1[k]) {
+        const bool second = r.ok1[k] && (!r.ok0[k] || c.second_nearer);
+        const Shape& sh = shapes[second ? c.i1 : c.i0];
+        choose(second ? c.i1 : c.i0, static_cast<int>(r.start[k]), best);
+        place(r.snapped(k), sh.grid_w, sh.grid_h, best);
+        return true;
+    }
+    return search(q0, c, static_cast<int>(r.start[k]) + 1, best);
+}
+
+bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
+    constexpr int L = simd::kDoubleLanes;
+    PlanLanes<L> r;
+    plan_lanes<L>(load_quads<L>(&q0.p[0].x, 1), opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1,
+                  level_scale_.data(), opt_.snapping, r, 0);
+    return finish_plan(q0, r, 0, fit, best);
+}
+
+void FFMFilter::plan_block(const Footprint* fp, int n, Quad* q0, Plan* window, bool* planned) const {
+    constexpr int L = simd::kDoubleLanes, kMaxBlock = 16;
+    FFMIP_DCHECK(n % L == 0 && n <= kMaxBlock);
+    PlanLanes<kMaxBlock> r;
+    const Vec2 s = texel_scale(mip_, 0);
+    for (int g = 0; g < n; g += L) {
+        QuadLanes<L> q = load_quads<L>(&fp[g].uv.p[0].x, L);
+        // to_level0's products.
+        for (int k = 0; k < 4; ++k) q.x[k] = q.x[k] * s.x, q.y[k] = q.y[k] * s.y;
+        store_quads<L>(q, &q0[g].p[0].x, L);
+        plan_lanes<L>(q, opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1, level_scale_.data(),
+                      opt_.snapping, r, g);
+    }
+    for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, true, window[k]);
+}
+
+void FFMFilter::choose(int shape, int l, Plan& best) const {
+    FFMIP_DCHECK(shape >= 0 && shape < static_cast<int>(shapes_.size()) && l >= 0 && l < mip_.levels());
+    best.shape = shape;
+    best.a = shapes_[shape].a, best.b = shapes_[shape].b;
+    best.level = l;
+}
+
+bool FFMFilter::search(const Quad& q0, const Candidates& c, int from, Plan& best) const {
     // Locals, not members: the stores to best below could alias the vectors'
     // storage for all the compiler knows, which made it reload them per level.
     const Shape* shapes = shapes_.data();
     const Vec2* level_scale = level_scale_.data();
     const int top = mip_.levels() - 1;
     const int last = static_cast<int>(shapes_.size()) - 1;
-    // shapes[i] has a = 2^(i+1); floor(log2(a*) - 1) from the exponent alone.
-    const int e = floor_log2(opt_.M * du / dv);
-    // The two candidates around a*: where a* is off the end of the shapes,
-    // the last one twice, and every comparison below then keeps the first.
-    const int i0 = std::clamp((e >= 0 ? e / 2 : (e - 1) / 2) - 1, 0, last), i1 = std::min(i0 + 1, last);
-    const Shape &s0 = shapes[i0], &s1 = shapes[i1];
-
-    // Eq 11's level of each candidate, and its aspect error. a and b are powers
-    // of two, so du / a is du * (1 / a) bit for bit and (a dv) / (b du) is
-    // (a / b) (dv / du): two divisions serve every candidate.
-    const double rho = dv / du, inv_rho = 1 / rho;
-    auto eq11_level = [&](const Shape& sh) {
-        const double need = std::max(du * sh.inv_a, dv * sh.inv_b);
-        return need > 1 ? std::min(ceil_log2(need), top) : 0;
-    };
-    auto aspect = [&](const Shape& sh) { return std::max(sh.a_over_b * rho, sh.b_over_a * inv_rho); };
-    const int level0 = eq11_level(s0), level1 = eq11_level(s1);
-    // Whether the second candidate wins a choice between the two.
-    const bool second_nearer = aspect(s1) < aspect(s0);
-    auto choose = [&](int shape, int l) {
-        FFMIP_DCHECK(shape >= 0 && shape <= last && l >= 0 && l <= top);
-        best.shape = shape;
-        best.a = shapes[shape].a, best.b = shapes[shape].b;
-        best.level = l;
-    };
-    if (!fit) {
-        const bool second = level1 < level0 || (level1 == level0 && second_nearer);
-        choose(second ? i1 : i0, second ? level1 : level0);
-        return true;
-    }
-    // The finest level at which a candidate's window holds the snapped corners;
-    // the corners are snapped once per level, whatever the shape. The search
-    // starts at eq 11's level, where the unsnapped box fits the window, except
-    // that rounding to the nearest grid corner (I) can shrink an extent by up
-    // to a texel, so an I window one level finer may hold the snapped corners.
-    // Never two: the extent doubles a level down and is over a/2 at eq 11's.
+    const Shape &s0 = shapes[c.i0], &s1 = shapes[c.i1];
+    // The corners are snapped once per level, whatever the shape.
     const int slack = opt_.snapping == Snapping::Integer ? 1 : 0;
-    for (int l = std::max(0, std::min(level0, level1) - slack); l <= top; ++l) {
+    for (int l = from; l <= top; ++l) {
         const Snapped s = snap(q0, level_scale[l], opt_.snapping);
-        const bool ok0 = level0 <= l + slack && fits(s, s0.grid_w, s0.grid_h),
-                   ok1 = level1 <= l + slack && fits(s, s1.grid_w, s1.grid_h);
+        const bool ok0 = c.level0 <= l + slack && fits(s, s0.grid_w, s0.grid_h),
+                   ok1 = c.level1 <= l + slack && fits(s, s1.grid_w, s1.grid_h);
         if (ok0 || ok1) {
-            const bool second = ok1 && (!ok0 || second_nearer);
-            choose(second ? i1 : i0, l);
+            const bool second = ok1 && (!ok0 || c.second_nearer);
+            choose(second ? c.i1 : c.i0, l, best);
             const Shape& sh = second ? s1 : s0;
             place(s, sh.grid_w, sh.grid_h, best);
             return true;
@@ -195,10 +319,10 @@ bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
     // or a needle whose snapped extent outgrows the bracketing shapes): any
     // other shape that holds it there, before giving up.
     const Snapped s = snap(q0, level_scale[top], opt_.snapping);
-    for (int c = 0; c <= last; ++c)
-        if (fits(s, shapes[c].grid_w, shapes[c].grid_h)) {
-            choose(c, top);
-            place(s, shapes[c].grid_w, shapes[c].grid_h, best);
+    for (int k = 0; k <= last; ++k)
+        if (fits(s, shapes[k].grid_w, shapes[k].grid_h)) {
+            choose(k, top, best);
+            place(s, shapes[k].grid_w, shapes[k].grid_h, best);
             return true;
         }
     best.shape = -1;

@@ -1,6 +1,6 @@
 // FFM's window and its tables (ffm.h): the snapped quad split into two
 // triangles, their coverage vectors looked up, and the window filtered with
-// their sum (eq 13); the batch's two steps, prepare() and finish().
+// their sum (eq 13); a planned pixel's finish().
 #include <algorithm>
 #include <cstdint>
 #include <optional>
@@ -153,7 +153,7 @@ bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, con
 
 }  // namespace
 
-// ---- Tables, one pixel, and the batch's two steps --------------------------------------
+// ---- Tables, one pixel, and a planned pixel's finish ---------------------------------
 
 const WeightTable& FFMFilter::table(int shape) {
     FFMIP_DCHECK(shape >= 0 && shape < static_cast<int>(shapes_.size()));
@@ -220,15 +220,9 @@ Sample FFMFilter::execute_window(const Plan& p, const Quad& q0) {
     return midline_mean(mip_, p.level, Midline(at_level(q0, p.level)), FilterPath::FFMCollapsed);
 }
 
-void FFMFilter::prepare(Pending& next) const {
-    next.q0 = to_level0(mip_, next.fp.uv);
-    next.planned = plan(next.q0, true, next.plan);
-    if (next.planned) prefetch_window(next.plan);
-}
-
 // Flattened: execute() and the fallback inline here, execute_window() not.
-__attribute__((flatten)) Sample FFMFilter::finish(const Pending& pending) {
-    return pending.planned ? execute(pending.plan, pending.q0) : level_fallback(mip_, pending.fp);
+__attribute__((flatten)) Sample FFMFilter::finish(const Footprint& fp, bool planned, const Plan& p, const Quad& q0) {
+    return planned ? execute(p, q0) : level_fallback(mip_, fp);
 }
 
 // ---- The paper's border premise -------------------------------------------------------

@@ -8,7 +8,7 @@
 #include <cstring>
 
 #include "parallel.h"
-#include "ffm.h"
+#include "ffm_internal.h"  // FFMFilter::prefetch_window, inline, for Plans
 #include "sampling.h"
 #include "simd.h"
 
@@ -100,43 +100,13 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int64_t chunk,
     });
 }
 
-// run_batch for a filter in two steps: prepare(pending), once the block set-up
-// has filled pending.fp, for each pixel one ahead of finish(pending), so that
-// what the next pixel reads is on its way from memory while this one is
-// finished. (Looking further ahead gained nothing more.)
-template <class Pending, class Prepare, class Finish>
-void run_batch_ahead(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out,
-                     Prepare&& prepare, Finish&& finish) {
-    parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
-        const int C = mip.channels();
-        const FilterOutput o = out;
-        Pending pending[2];
-        bool valid[2];
-        FootprintBlock block;
-        int64_t block_begin = begin;
-        block.fill(mip, quads, begin, end, n);
-        // Called for k = begin, begin + 1, ... in turn.
-        auto start = [&](int64_t k) {
-            if (k - block_begin == kBlock) block_begin = k, block.fill(mip, quads, k, end, n);
-            Pending& next = pending[k & 1];
-            valid[k & 1] = block.valid[k - block_begin];
-            if (valid[k & 1]) next.fp = block.fp[k - block_begin], prepare(next);
-        };
-        start(begin);
-        for (int64_t k = begin; k < end; ++k) {
-            if (k + 1 < end) start(k + 1);
-            const Sample s = valid[k & 1] ? finish(pending[k & 1]) : Sample{};
-            store(o, C, k, s);
-        }
-    });
-}
-
-// A block filter over the batch: Plans<kBlock> (sampling.h) works out a
-// block's texel addresses in lanes, asks for one pixel's texels and filters
-// it. Each block is planned and its texels asked for while the one before it
-// is finished.
-template <template <int> class Plans>
-void run_blocks(const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out) {
+// A block filter over the batch: Plans<kBlock> (sampling.h, ffm.h) works out a
+// block's texel addresses (in lanes, where it can), asks for one pixel's
+// texels and filters it, each step given the filter f (the MipMap, or the
+// FFMFilter). Each block is planned and its texels asked for while the one
+// before it is finished.
+template <template <int> class Plans, class Filter>
+void run_blocks(Filter& f, const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out) {
     parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
         const int C = mip.channels();
         const FilterOutput o = out;
@@ -146,16 +116,16 @@ void run_blocks(const MipMap& mip, const double* quads, int64_t n, int threads, 
         } blocks[2] = {};
         auto start = [&](Planned& b, int64_t k) {
             b.fps.fill(mip, quads, k, end, n);
-            b.plans.plan(mip, b.fps.fp);
+            b.plans.plan(f, b.fps.fp);
             for (int i = 0; i < b.fps.count; ++i)
-                if (b.fps.valid[i]) b.plans.prefetch(mip, i);
+                if (b.fps.valid[i]) b.plans.prefetch(f, i);
         };
         start(blocks[0], begin);
         for (int64_t k = begin, j = 0; k < end; k += kBlock, j ^= 1) {
             if (k + kBlock < end) start(blocks[j ^ 1], k + kBlock);
             const Planned& b = blocks[j];
             for (int i = 0; i < b.fps.count; ++i) {
-                const Sample s = b.fps.valid[i] ? b.plans.finish(mip, i) : Sample{};
+                const Sample s = b.fps.valid[i] ? b.plans.finish(f, i) : Sample{};
                 store(o, C, k + i, s);
             }
         }
@@ -178,19 +148,13 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
     const int threads = batch_workers(n, opt.mode, opt.threads);
     auto run = [&](auto&& sample) { run_batch(mip, quads, n, chunk_pixels(opt), threads, out, sample); };
     switch (opt.mode) {
-        case Mode::Nearest: return run_blocks<NearestPlans>(mip, quads, n, threads, out);
-        case Mode::Bilinear: return run_blocks<BilinearPlans>(mip, quads, n, threads, out);
-        case Mode::Trilinear: return run_blocks<TrilinearPlans>(mip, quads, n, threads, out);
+        case Mode::Nearest: return run_blocks<NearestPlans>(mip, mip, quads, n, threads, out);
+        case Mode::Bilinear: return run_blocks<BilinearPlans>(mip, mip, quads, n, threads, out);
+        case Mode::Trilinear: return run_blocks<TrilinearPlans>(mip, mip, quads, n, threads, out);
         case Mode::FootprintAssembly:
             return run([&](const Footprint& fp) { return sample_footprint_assembly(mip, fp, opt.fa_max_probes); });
-        case Mode::FFM:
-            return run_batch_ahead<FFMFilter::Pending>(
-                mip, quads, n, threads, out, [&](FFMFilter::Pending& p) { ffm.prepare(p); },
-                [&](const FFMFilter::Pending& p) { return ffm.finish(p); });
-        case Mode::FFMAdaptive:
-            return run_batch_ahead<FFMFilter::AdaptivePending>(
-                mip, quads, n, threads, out, [&](FFMFilter::AdaptivePending& p) { ffm.prepare_adaptive(p); },
-                [&](const FFMFilter::AdaptivePending& p) { return ffm.finish_adaptive(p); });
+        case Mode::FFM: return run_blocks<FFMFilter::Plans>(ffm, mip, quads, n, threads, out);
+        case Mode::FFMAdaptive: return run_blocks<FFMFilter::AdaptivePlans>(ffm, mip, quads, n, threads, out);
         case Mode::FFMExact: return run([&](const Footprint& fp) { return ffm.exact(fp); });
         case Mode::EWA: return run([&](const Footprint& fp) { return sample_ewa(mip, fp, opt.ewa_max_anisotropy); });
         case Mode::Reference: return run([&](const Footprint& fp) { return sample_reference(mip, fp); });
