@@ -243,6 +243,13 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
 
 }  // namespace
 
+inline void FFMFilter::choose(int shape, int l, Plan& best) const {
+    FFMIP_DCHECK(shape >= 0 && shape < static_cast<int>(shapes_.size()) && l >= 0 && l < mip_.levels());
+    best.shape = shape;
+    best.a = shapes_[shape].a, best.b = shapes_[shape].b;
+    best.level = l;
+}
+
 template <class Lanes>
 FFMIP_LANES_INLINE bool FFMFilter::finish_plan(const Quad& q0, const Lanes& r, int k, bool fit, Plan& best) const {
     const Candidates c = r.candidates(k);
@@ -284,13 +291,6 @@ void FFMFilter::plan_block(const Footprint* fp, int n, Quad* q0, Plan* window, b
                       opt_.snapping, r, g);
     }
     for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, true, window[k]);
-}
-
-void FFMFilter::choose(int shape, int l, Plan& best) const {
-    FFMIP_DCHECK(shape >= 0 && shape < static_cast<int>(shapes_.size()) && l >= 0 && l < mip_.levels());
-    best.shape = shape;
-    best.a = shapes_[shape].a, best.b = shapes_[shape].b;
-    best.level = l;
 }
 
 bool FFMFilter::search(const Quad& q0, const Candidates& c, int from, Plan& best) const {
