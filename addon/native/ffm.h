@@ -80,8 +80,8 @@ class FFMFilter {
         Sample finish(FFMFilter& f, int k) const { return f.finish(fp[k], planned[k], window[k], q0[k]); }
     };
 
-    // The adaptive policy (section 3) in two steps: prepare_adaptive()
-    // picks the pixel's filter and asks for the texels it reads first (the
+    // The adaptive policy (section 3) in two steps: prepare_adaptive_block()
+    // picks each pixel's filter and asks for the texels it reads first (the
     // bilinear or trilinear taps, or FFM's window), finish_adaptive() filters.
     struct AdaptivePending : TrilinearPending {  // lambda, uv: the trilinear step's
         enum class Step : uint8_t { Bilinear, Trilinear, FFM, Fallback } step;
@@ -89,17 +89,17 @@ class FFMFilter {
         Plan plan;       // FFM's single window
         double la, lb;   // derivative lengths in level-0 texels (FFM)
     };
-    void prepare_adaptive(AdaptivePending& next) const;
+    // prepare_adaptive of fp[0..n) into pending[0..n) (n as plan_block takes).
+    void prepare_adaptive_block(const Footprint* fp, int n, AdaptivePending* pending) const;
     Sample finish_adaptive(const AdaptivePending& pending);
-    // The adaptive policy on a block of N pixels, as Plans: each pixel
-    // prepared on its own (prepare_adaptive asks for its texels).
+    // The adaptive policy on a block of N pixels, as Plans: each pixel's step
+    // picked on its own, the FFM ones planned together (plan_block), and
+    // each pixel's first texels asked for.
     template <int N>
     struct AdaptivePlans {
         AdaptivePending pending[N];
 
-        void plan(const FFMFilter& f, const Footprint* block) {
-            for (int k = 0; k < N; ++k) pending[k].fp = block[k], f.prepare_adaptive(pending[k]);
-        }
+        void plan(const FFMFilter& f, const Footprint* block) { f.prepare_adaptive_block(block, N, pending); }
         void prefetch(const FFMFilter&, int) const {}
         Sample finish(FFMFilter& f, int k) const { return f.finish_adaptive(pending[k]); }
     };
@@ -124,6 +124,7 @@ class FFMFilter {
     void choose(int shape, int l, Plan& p) const;
     // Plans::finish: the planned window's sample, or trilinear where none fits.
     Sample finish(const Footprint& fp, bool planned, const Plan& p, const Quad& q0);
+    Sample fallback(const Footprint& fp) const;  // level_fallback, out of line
     // Asks for the rows of p's window, where it lies inside the level (across
     // an edge the wrap rules read it, texel by texel).
     void prefetch_window(const Plan& p) const;

@@ -5,6 +5,7 @@
 
 #include "coverage.h"
 #include "ffm_internal.h"
+#include "simd.h"
 
 #include "isa_begin.h"
 
@@ -12,30 +13,52 @@ namespace ffmip::FFMIP_ISA_NS {
 
 using namespace ffm;
 
-void FFMFilter::prepare_adaptive(AdaptivePending& next) const {
+void FFMFilter::prepare_adaptive_block(const Footprint* fp, int n, AdaptivePending* pending) const {
     using Step = AdaptivePending::Step;
-    const Footprint& fp = next.fp;
+    constexpr int kMaxBlock = 16;  // plan_block's
+    FFMIP_DCHECK(n <= kMaxBlock);
+    // The footprints that take FFM's step, planned together once the block's
+    // steps are known: ffm[j] is pixel index[j]'s.
+    Footprint ffm[kMaxBlock];
+    int index[kMaxBlock], count = 0;
     const Vec2 s = texel_scale(mip_, 0);
-    const Vec2 r1 = fp.r1(), r2 = fp.r2();
-    const Vec2 a{r1.x * s.x, r1.y * s.y}, b{r2.x * s.x, r2.y * s.y};
-    next.la = length(a), next.lb = length(b);
-    const double q = std::max(next.la, next.lb);
-    // Smaller than a level-0 texel: bilinear at level 0.
-    if (!(q > 1)) {
-        next.step = Step::Bilinear;
-        prefetch_bilinear(mip_, 0, fp.center());
-        return;
+    for (int k = 0; k < n; ++k) {
+        AdaptivePending& next = pending[k];
+        next.fp = fp[k];
+        const Vec2 r1 = next.fp.r1(), r2 = next.fp.r2();
+        const Vec2 a{r1.x * s.x, r1.y * s.y}, b{r2.x * s.x, r2.y * s.y};
+        next.la = length(a), next.lb = length(b);
+        const double q = std::max(next.la, next.lb);
+        // Smaller than a level-0 texel: bilinear at level 0.
+        if (!(q > 1)) {
+            next.step = Step::Bilinear;
+            prefetch_bilinear(mip_, 0, next.fp.center());
+            continue;
+        }
+        // Near-isotropic: trilinear's square q x q is close to the true area.
+        next.q0 = to_level0(mip_, next.fp.uv);
+        const double area = polygon_area(next.q0.p, 4);
+        if (q * q <= opt_.isotropy_limit * area) {
+            next.step = Step::Trilinear;
+            prepare_trilinear(mip_, next);
+            continue;
+        }
+        ffm[count] = next.fp, index[count++] = k;
     }
-    // Near-isotropic: trilinear's square q x q is close to the true area.
-    next.q0 = to_level0(mip_, fp.uv);
-    const double area = polygon_area(next.q0.p, 4);
-    if (q * q <= opt_.isotropy_limit * area) {
-        next.step = Step::Trilinear;
-        prepare_trilinear(mip_, next);
-        return;
+    if (count == 0) return;
+    // Whole lane groups: the last footprint again in the lanes past count.
+    const int lanes = (count + simd::kDoubleLanes - 1) / simd::kDoubleLanes * simd::kDoubleLanes;
+    for (int j = count; j < lanes; ++j) ffm[j] = ffm[count - 1];
+    Quad q0[kMaxBlock];
+    Plan window[kMaxBlock];
+    bool planned[kMaxBlock];
+    plan_block(ffm, lanes, q0, window, planned);
+    for (int j = 0; j < count; ++j) {
+        AdaptivePending& next = pending[index[j]];
+        next.step = planned[j] ? Step::FFM : Step::Fallback;
+        next.plan = window[j];
+        if (planned[j]) prefetch_window(next.plan);
     }
-    next.step = plan(next.q0, true, next.plan) ? Step::FFM : Step::Fallback;
-    if (next.step == Step::FFM) prefetch_window(next.plan);
 }
 
 Sample FFMFilter::finish_adaptive(const AdaptivePending& pending) {

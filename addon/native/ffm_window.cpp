@@ -220,10 +220,14 @@ Sample FFMFilter::execute_window(const Plan& p, const Quad& q0) {
     return midline_mean(mip_, p.level, Midline(at_level(q0, p.level)), FilterPath::FFMCollapsed);
 }
 
-// Flattened: execute() and the fallback inline here, execute_window() not.
-__attribute__((flatten)) Sample FFMFilter::finish(const Footprint& fp, bool planned, const Plan& p, const Quad& q0) {
-    return planned ? execute(p, q0) : level_fallback(mip_, fp);
+// execute() inline here; the fallback (trilinear, rare) not, so that the
+// common paths do not save and restore the registers it needs.
+Sample FFMFilter::finish(const Footprint& fp, bool planned, const Plan& p, const Quad& q0) {
+    if (__builtin_expect(!planned, 0)) return fallback(fp);
+    return execute(p, q0);
 }
+
+__attribute__((noinline)) Sample FFMFilter::fallback(const Footprint& fp) const { return level_fallback(mip_, fp); }
 
 // ---- The paper's border premise -------------------------------------------------------
 
