@@ -59,10 +59,11 @@ class FFMFilter {
     };
 
     // FFM on a block of N pixels (filter.cpp's run_blocks, N a multiple of
-    // simd::kDoubleLanes): plan() works out the block's levels and windows,
-    // their bounds and candidate shapes in lanes and the snapping per pixel,
-    // prefetch(k) asks for pixel k's window, finish(k) filters it. The fp
-    // the plan is given must stay in place until the block is finished.
+    // simd::kDoubleLanes): plan() works out the block's levels and windows
+    // (bounds, candidate shapes, eq 11's levels and the first level's snap
+    // and fit in lanes, any further levels per pixel), prefetch(k) asks for
+    // pixel k's window, finish(k) filters it. The fp the plan is given must
+    // stay in place until the block is finished.
     template <int N>
     struct Plans {
         const Footprint* fp = nullptr;  // the block's footprints
@@ -89,7 +90,8 @@ class FFMFilter {
         Plan plan;       // FFM's single window
         double la, lb;   // derivative lengths in level-0 texels (FFM)
     };
-    // prepare_adaptive of fp[0..n) into pending[0..n) (n as plan_block takes).
+    // The steps of fp[0..n) into pending[0..n), their first texels asked for
+    // (n as plan_block takes).
     void prepare_adaptive_block(const Footprint* fp, int n, AdaptivePending* pending) const;
     Sample finish_adaptive(const AdaptivePending& pending);
     // The adaptive policy on a block of N pixels, as Plans: each pixel's step
@@ -109,6 +111,8 @@ class FFMFilter {
     uint8_t paper_premise(const Footprint& fp);
 
   private:
+    // One footprint's plan (q0 in level-0 texels): plan_block's lane code on
+    // one lane group, so that every caller gets the same plan.
     bool plan(const Quad& q0, bool fit, Plan& p) const;
     // Plans::plan: fp[0..n) to q0[0..n) and their plans (n a multiple of
     // simd::kDoubleLanes, at most 16).

@@ -13,7 +13,7 @@
 
 namespace ffmip::FFMIP_ISA_NS {
 
-// Inline: Plans::prefetch() and prepare_adaptive() call it for every pixel.
+// Inline: Plans::prefetch() and prepare_adaptive_block() call it for every pixel.
 inline void FFMFilter::prefetch_window(const Plan& p) const {
     const Level& lv = mip_.level(p.level);
     // Every corner in one texel (midpoint snapping): that texel is all that
