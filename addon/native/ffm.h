@@ -114,6 +114,9 @@ class FFMFilter {
     // One footprint's plan (q0 in level-0 texels): plan_block's lane code on
     // one lane group, so that every caller gets the same plan.
     bool plan(const Quad& q0, bool fit, Plan& p) const;
+    // The plans of q0[0..n) (level-0 texels) in one lane group: n up to
+    // simd::kDoubleLanes, which is 2 at least (ffm_adaptive's two halves).
+    void plan_quads(const Quad* q0, int n, bool fit, Plan* p, bool* planned) const;
     // Plans::plan: fp[0..n) to q0[0..n) and their plans (n a multiple of
     // simd::kDoubleLanes, at most 16).
     void plan_block(const Footprint* fp, int n, Quad* q0, Plan* window, bool* planned) const;

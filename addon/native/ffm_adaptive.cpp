@@ -94,9 +94,11 @@ Sample FFMFilter::finish_adaptive(const AdaptivePending& pending) {
             h[0] = {{p[0], p[1], m12, m03}};
             h[1] = {{m03, m12, p[2], p[3]}};
         }
+        // Each half must reach a finer level; both are planned in one lane group.
         Plan ph[2];
-        // Each half must reach a finer level: the second is not planned when the first does not.
-        auto finer = [&](int k) { return plan(h[k], true, ph[k]) && ph[k].level < one.level; };
+        bool planned[2];
+        plan_quads(h, 2, true, ph, planned);
+        auto finer = [&](int k) { return planned[k] && ph[k].level < one.level; };
         if (finer(0) && finer(1)) {
             const Sample s0 = execute(ph[0], h[0]), s1 = execute(ph[1], h[1]);
             const double a0 = polygon_area(h[0].p, 4), a1 = polygon_area(h[1].p, 4);

@@ -270,11 +270,18 @@ FFMIP_LANES_INLINE bool FFMFilter::finish_plan(const Quad& q0, const Lanes& r, i
 }
 
 bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
+    bool planned;
+    plan_quads(&q0, 1, fit, &best, &planned);
+    return planned;
+}
+
+void FFMFilter::plan_quads(const Quad* q0, int n, bool fit, Plan* p, bool* planned) const {
     constexpr int L = simd::kDoubleLanes;
+    FFMIP_DCHECK(n >= 1 && n <= L);
     PlanLanes<L> r;
-    plan_lanes<L>(load_quads<L>(&q0.p[0].x, 1), opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1,
+    plan_lanes<L>(load_quads<L>(&q0[0].p[0].x, n), opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1,
                   level_scale_.data(), opt_.snapping, r, 0);
-    return finish_plan(q0, r, 0, fit, best);
+    for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, fit, p[k]);
 }
 
 void FFMFilter::plan_block(const Footprint* fp, int n, Quad* q0, Plan* window, bool* planned) const {
