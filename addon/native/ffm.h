@@ -73,12 +73,26 @@ class FFMFilter {
 
         void plan(const FFMFilter& f, const Footprint* block) {
             fp = block;
-            f.plan_block(block, N, q0, window, planned);
+            f.plan_block(block, N, true, q0, window, planned);
         }
         void prefetch(const FFMFilter& f, int k) const {
             if (planned[k]) f.prefetch_window(window[k]);
         }
         Sample finish(FFMFilter& f, int k) const { return f.finish(fp[k], planned[k], window[k], q0[k]); }
+    };
+    // ffm_exact on a block of N pixels, as Plans: the block's levels planned
+    // together (with the fit step where exact_window asks for it), each pixel's
+    // exact coverage at its level filtered on its own.
+    template <int N>
+    struct ExactPlans : Plans<N> {
+        void plan(const FFMFilter& f, const Footprint* block) {
+            this->fp = block;
+            f.plan_block(block, N, f.opt_.exact_window == ExactWindow::Fit, this->q0, this->window, this->planned);
+        }
+        void prefetch(const FFMFilter&, int) const {}
+        Sample finish(FFMFilter& f, int k) const {
+            return f.exact(this->fp[k], this->planned[k], this->window[k], this->q0[k]);
+        }
     };
 
     // The adaptive policy (section 3) in two steps: prepare_adaptive_block()
@@ -105,7 +119,6 @@ class FFMFilter {
         void prefetch(const FFMFilter&, int) const {}
         Sample finish(FFMFilter& f, int k) const { return f.finish_adaptive(pending[k]); }
     };
-    Sample exact(const Footprint& fp);
     // 0: the paper's structure holds both triangles, 1: it misses one, 2: no
     // table lookup (the window fits at no level).
     uint8_t paper_premise(const Footprint& fp);
@@ -117,9 +130,9 @@ class FFMFilter {
     // The plans of q0[0..n) (level-0 texels) in one lane group: n up to
     // simd::kDoubleLanes, which is 2 at least (ffm_adaptive's two halves).
     void plan_quads(const Quad* q0, int n, bool fit, Plan* p, bool* planned) const;
-    // Plans::plan: fp[0..n) to q0[0..n) and their plans (n a multiple of
-    // simd::kDoubleLanes, at most 16).
-    void plan_block(const Footprint* fp, int n, Quad* q0, Plan* window, bool* planned) const;
+    // Plans::plan: fp[0..n) to q0[0..n) and their plans, with the fit step
+    // where fit (n a multiple of simd::kDoubleLanes, at most 16).
+    void plan_block(const Footprint* fp, int n, bool fit, Quad* q0, Plan* window, bool* planned) const;
     // The plan of footprint k of the lanes r (ffm_plan.cpp's PlanLanes), q0
     // in level-0 texels: eq 11's level, or with fit the level the search
     // found first, or search()'s.
@@ -132,6 +145,9 @@ class FFMFilter {
     // Plans::finish: the planned window's sample, or trilinear where none fits.
     Sample finish(const Footprint& fp, bool planned, const Plan& p, const Quad& q0);
     Sample fallback(const Footprint& fp) const;  // level_fallback, out of line
+    // ExactPlans::finish: the exact coverage of q0 (fp in level-0 texels) at
+    // p's level, or trilinear where no window fits.
+    Sample exact(const Footprint& fp, bool planned, const Plan& p, const Quad& q0);
     // Asks for the rows of p's window, where it lies inside the level (across
     // an edge the wrap rules read it, texel by texel).
     void prefetch_window(const Plan& p) const;

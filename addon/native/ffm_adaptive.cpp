@@ -52,7 +52,7 @@ void FFMFilter::prepare_adaptive_block(const Footprint* fp, int n, AdaptivePendi
     Quad q0[kMaxBlock];
     Plan window[kMaxBlock];
     bool planned[kMaxBlock];
-    plan_block(ffm, lanes, q0, window, planned);
+    plan_block(ffm, lanes, true, q0, window, planned);
     for (int j = 0; j < count; ++j) {
         AdaptivePending& next = pending[index[j]];
         next.step = planned[j] ? Step::FFM : Step::Fallback;

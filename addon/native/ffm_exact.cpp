@@ -57,10 +57,8 @@ bool window_mean(const MipMap& mip, int l, int x0, int y0, int w, int h, Weight&
 
 }  // namespace
 
-Sample FFMFilter::exact(const Footprint& fp) {
-    const Quad q0 = to_level0(mip_, fp.uv);
-    Plan p;
-    if (!plan(q0, opt_.exact_window == ExactWindow::Fit, p)) return level_fallback(mip_, fp);
+Sample FFMFilter::exact(const Footprint& fp, bool planned, const Plan& p, const Quad& q0) {
+    if (!planned) return level_fallback(mip_, fp);
     const int level = p.level;
     // fp.uv is in canonical labels (make_footprints): the coverage sums run
     // in one order for every labelling, so the result is bit-identical

@@ -284,7 +284,7 @@ void FFMFilter::plan_quads(const Quad* q0, int n, bool fit, Plan* p, bool* plann
     for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, fit, p[k]);
 }
 
-void FFMFilter::plan_block(const Footprint* fp, int n, Quad* q0, Plan* window, bool* planned) const {
+void FFMFilter::plan_block(const Footprint* fp, int n, bool fit, Quad* q0, Plan* window, bool* planned) const {
     constexpr int L = simd::kDoubleLanes, kMaxBlock = 16;
     FFMIP_DCHECK(n % L == 0 && n <= kMaxBlock);
     PlanLanes<kMaxBlock> r;
@@ -297,7 +297,7 @@ void FFMFilter::plan_block(const Footprint* fp, int n, Quad* q0, Plan* window, b
         plan_lanes<L>(q, opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1, level_scale_.data(),
                       opt_.snapping, r, g);
     }
-    for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, true, window[k]);
+    for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, fit, window[k]);
 }
 
 bool FFMFilter::search(const Quad& q0, const Candidates& c, int from, Plan& best) const {

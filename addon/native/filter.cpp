@@ -155,7 +155,7 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
             return run([&](const Footprint& fp) { return sample_footprint_assembly(mip, fp, opt.fa_max_probes); });
         case Mode::FFM: return run_blocks<FFMFilter::Plans>(ffm, mip, quads, n, threads, out);
         case Mode::FFMAdaptive: return run_blocks<FFMFilter::AdaptivePlans>(ffm, mip, quads, n, threads, out);
-        case Mode::FFMExact: return run([&](const Footprint& fp) { return ffm.exact(fp); });
+        case Mode::FFMExact: return run_blocks<FFMFilter::ExactPlans>(ffm, mip, quads, n, threads, out);
         case Mode::EWA: return run([&](const Footprint& fp) { return sample_ewa(mip, fp, opt.ewa_max_anisotropy); });
         case Mode::Reference: return run([&](const Footprint& fp) { return sample_reference(mip, fp); });
         case Mode::Supersample: return run([&](const Footprint& fp) { return sample_supersample(mip, fp, opt.supersample); });
