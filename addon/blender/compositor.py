@@ -6,8 +6,10 @@ The tree lives in a scene of its own ("FFMIP Comparison", tagged as
 ffmip's), so the user's scenes and compositor trees are never touched. That
 scene has no camera and no Render Layers node: rendering it runs only its
 compositor. Blender 4.x keeps the tree in ``scene.node_tree`` with a
-Composite node; 5.x in a compositor node group assigned to
-``scene.compositing_node_group``, whose Group Output is the composite. The
+Composite node; 5.x in a compositor node group whose Group Output is the
+composite, assigned to ``scene.compositing_node_group`` on 5.0-5.2 and to a
+compositor effect (``scene.compositor_effects``) from 5.3, which deprecates
+``compositing_node_group`` for 6.0. The
 layout, palette and split follow ``ffmip.comparison``, which computes the
 same panels in numpy.
 """
@@ -31,6 +33,8 @@ SCENE_NAME = "FFMIP Comparison"
 OWNED = "ffmip_owned"
 
 _BLENDER_5 = bpy.app.version >= (5, 0, 0)
+#: 5.3's stack of compositor effects, each with a node group.
+_EFFECTS = hasattr(bpy.types, "SceneCompositorEffect")
 
 
 @dataclass
@@ -192,6 +196,31 @@ def _file_output(tree, directory: Path, slots: list[str]):
 # ---- The comparison scene ----------------------------------------------------------------
 
 
+def _compositor_tree(scene):
+    """The comparison scene's compositor tree (None where it has none)."""
+    if not _BLENDER_5:
+        return scene.node_tree
+    if _EFFECTS:
+        return next((e.node_group for e in scene.compositor_effects if e.node_group is not None), None)
+    return scene.compositing_node_group
+
+
+def _new_compositor_tree(scene):
+    """Gives the new comparison scene an empty compositor tree and returns it."""
+    if not _BLENDER_5:
+        scene.use_nodes = True
+        tree = scene.node_tree
+        tree.nodes.clear()
+        return tree
+    tree = bpy.data.node_groups.new(SCENE_NAME, "CompositorNodeTree")
+    tree[OWNED] = 1
+    if _EFFECTS:
+        scene.compositor_effects.new(SCENE_NAME).node_group = tree
+    else:
+        scene.compositing_node_group = tree
+    return tree
+
+
 def remove_comparison() -> None:
     """Removes the comparison scene and the images and node groups ffmip made
     for it; refuses to touch a scene of that name that is not ffmip's."""
@@ -199,7 +228,7 @@ def remove_comparison() -> None:
     if scene is not None:
         if not scene.get(OWNED):
             raise BakeError(f"a scene named {SCENE_NAME!r} exists and was not made by ffmip; rename it first")
-        tree = scene.compositing_node_group if _BLENDER_5 else None
+        tree = _compositor_tree(scene) if _BLENDER_5 else None
         bpy.data.scenes.remove(scene)
         if tree is not None and tree.get(OWNED) and tree.users == 0:
             bpy.data.node_groups.remove(tree)
@@ -262,14 +291,7 @@ def build_comparison(bake_dir, modes, *, frame: int, reference: str = "reference
     scene.render.resolution_percentage = 100
     scene.render.use_compositing = True
     scene.frame_current = frame
-    if _BLENDER_5:
-        tree = bpy.data.node_groups.new(SCENE_NAME, "CompositorNodeTree")
-        tree[OWNED] = 1
-        scene.compositing_node_group = tree
-    else:
-        scene.use_nodes = True
-        tree = scene.node_tree
-        tree.nodes.clear()
+    tree = _new_compositor_tree(scene)
 
     sources = {}
     for m, image in images.items():
@@ -311,7 +333,7 @@ def render_comparison(scene, out, frames) -> ComparisonResult:
     out = Path(bpy.path.abspath(str(out)))
     bake_dir = Path(scene["ffmip_bake_dir"])
     names = list(scene["ffmip_panels"])
-    tree = scene.compositing_node_group if _BLENDER_5 else scene.node_tree
+    tree = _compositor_tree(scene)
     image_nodes = [n for n in tree.nodes if n.get("ffmip_mode")]
     output = next(n for n in tree.nodes if n.bl_idname == "CompositorNodeOutputFile")
     result = ComparisonResult(scene=scene, panels={n: [] for n in names})

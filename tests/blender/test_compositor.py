@@ -3,6 +3,8 @@ ffmip.comparison's numpy versions on the same bakes."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -39,9 +41,12 @@ def baked(scenes, tmp_path):
 def test_panels_match_numpy_on_the_same_bakes(baked, tmp_path):
     user_scene, res = baked
     scale = 25.0
-    scene = compositor.build_comparison(res.out, ["ffm", "trilinear", "reference"], frame=1, ab=("trilinear", "ffm"),
-                                        heat_scale=scale)
-    out = compositor.render_comparison(scene, tmp_path / "compare", [1, 2])
+    with warnings.catch_warnings():
+        # No API that this Blender marks for removal (5.3: Scene.compositing_node_group).
+        warnings.simplefilter("error", DeprecationWarning)
+        scene = compositor.build_comparison(res.out, ["ffm", "trilinear", "reference"], frame=1,
+                                            ab=("trilinear", "ffm"), heat_scale=scale)
+        out = compositor.render_comparison(scene, tmp_path / "compare", [1, 2])
     got = {name: [_read_exr(p) for p in paths] for name, paths in out.panels.items()}
     assert sorted(got) == sorted(["ffm", "trilinear", "reference", "heat_ffm", "heat_trilinear",
                                   "ab_trilinear_ffm", "sheet"])
@@ -68,7 +73,9 @@ def test_panels_match_numpy_on_the_same_bakes(baked, tmp_path):
     # The user's scene is untouched: no compositor tree was made for it.
     assert user_scene.name != compositor.SCENE_NAME
     assert not user_scene.get(compositor.OWNED)
-    if bpy.app.version >= (5, 0, 0):
+    if hasattr(user_scene, "compositor_effects"):
+        assert len(user_scene.compositor_effects) == 0
+    elif bpy.app.version >= (5, 0, 0):
         assert user_scene.compositing_node_group is None
     else:
         assert user_scene.node_tree is None
