@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from conftest import require
+from helpers import default_sigint
 
 bpy = require("bpy")
 
@@ -50,7 +51,7 @@ def test_ctrl_c_keeps_finished_frames_and_the_same_command_resumes(scenes, tmp_p
     blend = _blend(scenes, tmp_path / "board.blend", 32)
     out = tmp_path / "out"
     cmd = _command(blend, out, "1-40", "nearest,trilinear")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     stats = out / "trilinear" / "stats.json"
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline and proc.poll() is None:

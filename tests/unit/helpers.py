@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -21,6 +22,15 @@ def run_benchmark(script: str, *args: str) -> subprocess.CompletedProcess:
                          timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     return run
+
+
+def default_sigint() -> None:
+    """A ``preexec_fn`` for a child that a test sends SIGINT as a terminal's
+    Ctrl-C would: SIGINT back to its default disposition. A runner started
+    without job control (``cmd &`` in a script) passes it on ignored, and
+    Python then installs no KeyboardInterrupt handler, so the child would never
+    see the signal the test is about."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def random_texture(h: int, w: int, c: int, seed: int = 0) -> np.ndarray:

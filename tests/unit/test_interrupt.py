@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from helpers import default_sigint
+
 UNIT = str(Path(__file__).resolve().parent)
 
 # A batch of footprints 1,000 UV wide on a 1024^2 texture: the reference walks
@@ -62,7 +64,7 @@ DEADLINE = 2.0
 def test_sigint_stops_a_long_filter_within_the_deadline(mode, options, pixels):
     child = subprocess.Popen([sys.executable, "-c", f"UNIT = {UNIT!r}\n" + SIGINT_CHILD, mode, json.dumps(options),
                               str(pixels)],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     try:
         line = child.stdout.readline().split()
         assert line and line[0] == "ready", child.communicate(timeout=60)
