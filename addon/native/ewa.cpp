@@ -25,6 +25,10 @@
 
 #include "simd_isa.h"
 
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
+
 namespace ffmip::FFMIP_ISA_NS {
 
 namespace {
@@ -35,6 +39,66 @@ constexpr double kAlpha = 2.0;  // Gaussian falloff, as pbrt
 // filtered in, in that level's texels: twice pbrt's 2, which an odd size (up to
 // twice as many texels a level as a power of two's) reaches without a shrink.
 constexpr double kMaxShortAxis = 4.0;
+// A row visits the texels within its chord of the ellipse r^2 < 1 + kChordMargin
+// (ewa_level). That is every texel whose rounded r^2 is below 1: the rounding
+// of r^2 is at most a few ulps of its terms' magnitude, which M's condition
+// (at most 33 m^2 + 1 after the shrink, m the anisotropy cap) bounds by
+// about 1e-8 even at m = 1024, and the chord's own rounding is smaller
+// still. It is also within the whole texels around the exact chord that the
+// rows visited before, so the texels weighed, and the bits, are the same.
+constexpr double kChordMargin = 1e-6;
+
+// The lanes of m that are set, as bits (lane i at bit i).
+template <int N>
+FFMIP_LANES_INLINE unsigned lane_bits(const simd::Mask<N>& m) {
+#if defined(FFMIP_ISA_AVX512)
+    if constexpr (N == 8) return _mm512_movepi64_mask(reinterpret_cast<__m512i>(m));
+#endif
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    if constexpr (N == 4) return static_cast<unsigned>(_mm256_movemask_pd(reinterpret_cast<__m256d>(m)));
+#endif
+#if defined(__SSE2__)
+    if constexpr (N == 2) return static_cast<unsigned>(_mm_movemask_pd(reinterpret_cast<__m128d>(m)));
+#endif
+    unsigned bits = 0;
+    for (int i = 0; i < N; ++i) bits |= static_cast<unsigned>(m[i] & 1) << i;
+    return bits;
+}
+
+// std::sqrt per lane (correctly rounded, as the scalar).
+template <int N>
+FFMIP_LANES_INLINE simd::Vec<double, N> lane_sqrt(const simd::Vec<double, N>& v) {
+#if defined(FFMIP_ISA_AVX512)
+    if constexpr (N == 8) return reinterpret_cast<simd::Vec<double, N>>(_mm512_sqrt_pd(reinterpret_cast<__m512d>(v)));
+#endif
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    if constexpr (N == 4) return reinterpret_cast<simd::Vec<double, N>>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(v)));
+#endif
+#if defined(__SSE2__)
+    if constexpr (N == 2) return reinterpret_cast<simd::Vec<double, N>>(_mm_sqrt_pd(reinterpret_cast<__m128d>(v)));
+#endif
+    simd::Vec<double, N> r;
+    for (int i = 0; i < N; ++i) r[i] = std::sqrt(v[i]);
+    return r;
+}
+
+// lut[k] per lane, widened to double (exact); every k in [0, kLutSize).
+template <int N>
+FFMIP_LANES_INLINE simd::Vec<double, N> lut_weights(const float* lut, const simd::Vec<int32_t, N>& k) {
+#if defined(FFMIP_ISA_AVX512)
+    if constexpr (N == 8)
+        return reinterpret_cast<simd::Vec<double, N>>(
+            _mm512_cvtps_pd(_mm256_i32gather_ps(lut, reinterpret_cast<__m256i>(k), 4)));
+#endif
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    if constexpr (N == 4)
+        return reinterpret_cast<simd::Vec<double, N>>(
+            _mm256_cvtps_pd(_mm_i32gather_ps(lut, reinterpret_cast<__m128i>(k), 4)));
+#endif
+    simd::Vec<double, N> w;
+    for (int i = 0; i < N; ++i) w[i] = lut[k[i]];
+    return w;
+}
 
 // exp(-alpha r^2) - exp(-alpha) at r^2 = k / kLutSize: zero at the ellipse's
 // rim, positive inside (the last entry is exp(-alpha 127/128) - exp(-alpha)).
@@ -78,6 +142,7 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
 
     const auto& lut = gaussian_lut();
     constexpr int N = simd::kDoubleLanes;
+    constexpr unsigned kAllLanes = (1u << N) - 1;
     using V = simd::Vec<double, N>;
     double offsets[N];
     for (int m = 0; m < N; ++m) offsets[m] = m;
@@ -86,40 +151,71 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
     Channels sum = {0, 0, 0, 0};
     double weight = 0;
     int64_t weighed = 0;  // texels, counted here and not through the reference
-    for (int it = static_cast<int>(std::ceil(cy - v_half)), t1 = static_cast<int>(std::floor(cy + v_half)); it <= t1;
-         ++it) {
-        const double tt = it - cy;
-        // The row's chord: r^2 < 1 for ss within sqrt(F (S - tt^2)) / S of R tt / S.
-        // One texel more on each side absorbs the rounding; r^2 decides.
-        const double mid = R * tt / S, half = std::sqrt(F * std::max(0.0, S - tt * tt)) / S;
-        int row = it;
-        const bool row_in = wrap_index(row, lv.height, mip.wrap_v());
-        const int s0 = static_cast<int>(std::floor(cx + mid - half)), s1 = static_cast<int>(std::ceil(cx + mid + half));
-        // The row's texels without the wrap where the whole chord lies inside.
-        const Color4* in_place = row_in && lv.holds(s0, row, s1 - s0 + 1, 1) ? &lv.at(s0, row) - s0 : nullptr;
-        const double ctt = C * tt * tt;
-        // r^2 of N texels at once, each lane's arithmetic the scalar
-        // ((A ss) ss + (B ss) tt) + (C tt) tt; their weights added in column order.
-        for (int is0 = s0; is0 <= s1; is0 += N) {
-            const V ss = (static_cast<double>(is0) + lane) - cx;
-            const V r2 = (A * ss * ss + B * ss * tt) + ctt;
-            const auto inside = r2 < 1.0;
-            if (!simd::any<N>(inside)) continue;
-            // The LUT index: r2 kLutSize truncated and clamped, clamped first
-            // here (the same for r2 < 1), so that no lane overflows the int.
-            const V k = simd::min<N>(simd::max<N>(r2 * double(kLutSize), simd::splat<N>(0.0)),
-                                     simd::splat<N>(double(kLutSize - 1)));
-            for (int m = 0; m < N && is0 + m <= s1; ++m) {
-                if (!inside[m]) continue;
-                ++weighed;
-                const double w = lut[static_cast<int>(k[m])];
-                weight += w;
-                int col = is0 + m;
+    auto weigh = [&](double w, const Color4& t) {
+        weight += w;
+        sum += w * widen(t);
+    };
+    // The rows' chords N rows at a time, each lane's arithmetic the scalar.
+    const int t0 = static_cast<int>(std::ceil(cy - v_half)), t1 = static_cast<int>(std::floor(cy + v_half));
+    for (int r0 = t0; r0 <= t1; r0 += N) {
+        const V tts = (static_cast<double>(r0) + lane) - cy;
+        // The row's texels [s0, s1]: those within the chord where r^2 < 1 + kChordMargin, a
+        // superset of those where the rounded r^2 < 1 (kChordMargin's comment).
+        const V mids = R * tts / S,
+                halfs = lane_sqrt<N>(F * simd::max<N>(simd::splat<N>(0.0), (1 + kChordMargin) * S - tts * tts)) / S;
+        const V lo = cx + mids - halfs, hi = cx + mids + halfs;
+        int32_t s0s[N], s1s[N];
+        simd::store<N>(s0s, __builtin_convertvector(-simd::floor<N>(-lo), simd::Vec<int32_t, N>));
+        simd::store<N>(s1s, __builtin_convertvector(simd::floor<N>(hi), simd::Vec<int32_t, N>));
+        for (int m = 0; m < N && r0 + m <= t1; ++m) {
+            const int it = r0 + m, s0 = s0s[m], s1 = s1s[m];
+            const double tt = tts[m];
+            if (s0 > s1) continue;
+            int row = it;
+            const bool row_in = wrap_index(row, lv.height, mip.wrap_v());
+            // The row's texels without the wrap where the whole chord lies inside.
+            const Color4* in_place = row_in && s0 >= 0 && s1 < lv.width ? &lv.at(0, row) : nullptr;
+            const double ctt = C * tt * tt;
+            // r^2 of N texels at once, each lane's arithmetic the scalar
+            // ((A ss) ss + (B ss) tt) + (C tt) tt; their weights added in column order.
+            const V last = simd::splat<N>(static_cast<double>(s1));
+            V col = static_cast<double>(s0) + lane;  // whole numbers: exact
+            for (int is0 = s0; is0 <= s1; is0 += N, col += static_cast<double>(N)) {
+                const V ss = col - cx;
+                const V r2 = (A * ss * ss + B * ss * tt) + ctt;
+                const simd::Mask<N> inside = (r2 < 1.0) & (col <= last);
+                unsigned in = lane_bits<N>(inside);
+                if (!in) continue;
+                weighed += __builtin_popcount(in);
+                // The LUT index: r2 kLutSize truncated and clamped, clamped first
+                // here (the same for r2 < 1), so that no lane overflows the int;
+                // 0 in the lanes outside (r2 may be any value there).
+                const V k = simd::select<N>(inside,
+                                            simd::min<N>(simd::max<N>(r2 * double(kLutSize), simd::splat<N>(0.0)),
+                                                         simd::splat<N>(double(kLutSize - 1))),
+                                            simd::splat<N>(0.0));
+                const V w = lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>));
                 if (in_place) {
-                    sum += w * widen(in_place[col]);
-                } else if (row_in && wrap_index(col, lv.width, mip.wrap_u())) {
-                    sum += w * widen(lv.at(col, row));
-                }  // else black: zero
+                    const Color4* p = in_place + is0;
+                    if (in == kAllLanes) {
+                        for (int j = 0; j < N; ++j) weigh(w[j], p[j]);
+                    } else {
+                        for (; in; in &= in - 1) {
+                            const int j = __builtin_ctz(in);
+                            weigh(w[j], p[j]);
+                        }
+                    }
+                    continue;
+                }
+                for (; in; in &= in - 1) {
+                    const int j = __builtin_ctz(in);
+                    int c = is0 + j;
+                    if (row_in && wrap_index(c, lv.width, mip.wrap_u())) {
+                        weigh(w[j], lv.at(c, row));
+                    } else {
+                        weight += w[j];  // black: zero
+                    }
+                }
             }
         }
     }
@@ -162,7 +258,9 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
     // corners make_footprints shifted: whole periods off it (the same texels
     // through the wrap), so the ellipse's texels mostly lie inside the level.
     center = period_reduced(mip, center);
-    const double lambda = std::clamp(std::log2(minor_len), 0.0, static_cast<double>(mip.levels() - 1));
+    // log2 is negative below 1 (and +0 at 1): no call where the clamp gives +0.
+    const double lambda =
+        minor_len <= 1 ? 0.0 : std::clamp(std::log2(minor_len), 0.0, static_cast<double>(mip.levels() - 1));
     const int l = static_cast<int>(std::floor(lambda));
     const double f = static_cast<float>(lambda - l);
     r.level = static_cast<float>(lambda);
