@@ -69,7 +69,12 @@ FFMIP_LANES_INLINE unsigned lane_bits(const simd::Mask<N>& m) {
 template <int N>
 FFMIP_LANES_INLINE simd::Vec<double, N> lane_sqrt(const simd::Vec<double, N>& v) {
 #if defined(FFMIP_ISA_AVX512)
-    if constexpr (N == 8) return reinterpret_cast<simd::Vec<double, N>>(_mm512_sqrt_pd(reinterpret_cast<__m512d>(v)));
+    // The masked AVX-512 forms (here and in lut_weights): GCC 12 warns of the
+    // unmasked ones' undefined source.
+    if constexpr (N == 8) {
+        const __m512d x = reinterpret_cast<__m512d>(v);
+        return reinterpret_cast<simd::Vec<double, N>>(_mm512_mask_sqrt_pd(x, 0xff, x));
+    }
 #endif
 #if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
     if constexpr (N == 4) return reinterpret_cast<simd::Vec<double, N>>(_mm256_sqrt_pd(reinterpret_cast<__m256d>(v)));
@@ -87,8 +92,8 @@ template <int N>
 FFMIP_LANES_INLINE simd::Vec<double, N> lut_weights(const float* lut, const simd::Vec<int32_t, N>& k) {
 #if defined(FFMIP_ISA_AVX512)
     if constexpr (N == 8)
-        return reinterpret_cast<simd::Vec<double, N>>(
-            _mm512_cvtps_pd(_mm256_i32gather_ps(lut, reinterpret_cast<__m256i>(k), 4)));
+        return reinterpret_cast<simd::Vec<double, N>>(_mm512_mask_cvtps_pd(
+            _mm512_setzero_pd(), 0xff, _mm256_i32gather_ps(lut, reinterpret_cast<__m256i>(k), 4)));
 #endif
 #if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
     if constexpr (N == 4)
