@@ -169,36 +169,36 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
         const V mids = R * tts / S,
                 halfs = lane_sqrt<N>(F * simd::max<N>(simd::splat<N>(0.0), (1 + kChordMargin) * S - tts * tts)) / S;
         const V lo = cx + mids - halfs, hi = cx + mids + halfs;
+        const V first = -simd::floor<N>(-lo), last = simd::floor<N>(hi);  // ceil(lo), floor(hi)
+        const V ctts = C * tts * tts;
         int32_t s0s[N], s1s[N];
-        simd::store<N>(s0s, __builtin_convertvector(-simd::floor<N>(-lo), simd::Vec<int32_t, N>));
-        simd::store<N>(s1s, __builtin_convertvector(simd::floor<N>(hi), simd::Vec<int32_t, N>));
+        simd::store<N>(s0s, __builtin_convertvector(first, simd::Vec<int32_t, N>));
+        simd::store<N>(s1s, __builtin_convertvector(last, simd::Vec<int32_t, N>));
         for (int m = 0; m < N && r0 + m <= t1; ++m) {
             const int it = r0 + m, s0 = s0s[m], s1 = s1s[m];
-            const double tt = tts[m];
             if (s0 > s1) continue;
+            const double tt = tts[m], ctt = ctts[m];
             int row = it;
             const bool row_in = wrap_index(row, lv.height, mip.wrap_v());
             // The row's texels without the wrap where the whole chord lies inside.
             const Color4* in_place = row_in && s0 >= 0 && s1 < lv.width ? &lv.at(0, row) : nullptr;
-            const double ctt = C * tt * tt;
             // r^2 of N texels at once, each lane's arithmetic the scalar
             // ((A ss) ss + (B ss) tt) + (C tt) tt; their weights added in column order.
-            const V last = simd::splat<N>(static_cast<double>(s1));
-            V col = static_cast<double>(s0) + lane;  // whole numbers: exact
+            const V row_last = simd::splat<N>(last[m]);
+            V col = first[m] + lane;  // whole numbers: exact
             for (int is0 = s0; is0 <= s1; is0 += N, col += static_cast<double>(N)) {
                 const V ss = col - cx;
                 const V r2 = (A * ss * ss + B * ss * tt) + ctt;
-                const simd::Mask<N> inside = (r2 < 1.0) & (col <= last);
+                const simd::Mask<N> inside = (r2 < 1.0) & (col <= row_last);
                 unsigned in = lane_bits<N>(inside);
                 if (!in) continue;
                 weighed += __builtin_popcount(in);
-                // The LUT index: r2 kLutSize truncated and clamped, clamped first
-                // here (the same for r2 < 1), so that no lane overflows the int;
-                // 0 in the lanes outside (r2 may be any value there).
-                const V k = simd::select<N>(inside,
-                                            simd::min<N>(simd::max<N>(r2 * double(kLutSize), simd::splat<N>(0.0)),
-                                                         simd::splat<N>(double(kLutSize - 1))),
-                                            simd::splat<N>(0.0));
+                // The LUT index: r2 kLutSize truncated, 0 in the lanes outside
+                // (r2 may be any value there). Inside, r2 kLutSize < kLutSize, and
+                // r2 > -1 / kLutSize (a positive form, rounded: kChordMargin's
+                // comment), so truncation alone gives what clamping to
+                // [0, kLutSize - 1] first would.
+                const V k = simd::select<N>(inside, r2 * double(kLutSize), simd::splat<N>(0.0));
                 const V w = lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>));
                 if (in_place) {
                     const Color4* p = in_place + is0;
