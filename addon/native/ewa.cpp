@@ -171,6 +171,10 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
         const V lo = cx + mids - halfs, hi = cx + mids + halfs;
         const V first = -simd::floor<N>(-lo), last = simd::floor<N>(hi);  // ceil(lo), floor(hi)
         const V ctts = C * tts * tts;
+        // The rows whose texels [s0, s1] all lie inside the level: no wrap.
+        const V rows = static_cast<double>(r0) + lane;
+        const unsigned whole = lane_bits<N>((rows >= 0.0) & (rows < static_cast<double>(lv.height)) &
+                                            (first >= 0.0) & (last < static_cast<double>(lv.width)));
         int32_t s0s[N], s1s[N];
         simd::store<N>(s0s, __builtin_convertvector(first, simd::Vec<int32_t, N>));
         simd::store<N>(s1s, __builtin_convertvector(last, simd::Vec<int32_t, N>));
@@ -178,40 +182,47 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
             const int it = r0 + m, s0 = s0s[m], s1 = s1s[m];
             if (s0 > s1) continue;
             const double tt = tts[m], ctt = ctts[m];
-            int row = it;
-            const bool row_in = wrap_index(row, lv.height, mip.wrap_v());
-            // The row's texels without the wrap where the whole chord lies inside.
-            const Color4* in_place = row_in && s0 >= 0 && s1 < lv.width ? &lv.at(0, row) : nullptr;
             // r^2 of N texels at once, each lane's arithmetic the scalar
-            // ((A ss) ss + (B ss) tt) + (C tt) tt; their weights added in column order.
-            const V row_last = simd::splat<N>(last[m]);
-            V col = first[m] + lane;  // whole numbers: exact
-            for (int is0 = s0; is0 <= s1; is0 += N, col += static_cast<double>(N)) {
-                const V ss = col - cx;
-                const V r2 = (A * ss * ss + B * ss * tt) + ctt;
-                const simd::Mask<N> inside = (r2 < 1.0) & (col <= row_last);
-                unsigned in = lane_bits<N>(inside);
-                if (!in) continue;
-                weighed += __builtin_popcount(in);
-                // The LUT index: r2 kLutSize truncated, 0 in the lanes outside
-                // (r2 may be any value there). Inside, r2 kLutSize < kLutSize, and
-                // r2 > -1 / kLutSize (a positive form, rounded: kChordMargin's
-                // comment), so truncation alone gives what clamping to
-                // [0, kLutSize - 1] first would.
-                const V k = simd::select<N>(inside, r2 * double(kLutSize), simd::splat<N>(0.0));
-                const V w = lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>));
-                if (in_place) {
-                    const Color4* p = in_place + is0;
+            // ((A ss) ss + (B ss) tt) + (C tt) tt; take(in, w, is0) weighs the
+            // texels is0 + j of the lanes j in the bits in, their weights w, in
+            // column order.
+            auto groups = [&](auto&& take) FFMIP_LANES_INLINE_ATTR {
+                const V row_last = simd::splat<N>(last[m]);
+                V col = first[m] + lane;  // whole numbers: exact
+                for (int is0 = s0; is0 <= s1; is0 += N, col += static_cast<double>(N)) {
+                    const V ss = col - cx;
+                    const V r2 = (A * ss * ss + B * ss * tt) + ctt;
+                    const simd::Mask<N> inside = (r2 < 1.0) & (col <= row_last);
+                    const unsigned in = lane_bits<N>(inside);
+                    if (!in) continue;
+                    weighed += __builtin_popcount(in);
+                    // The LUT index: r2 kLutSize truncated, 0 in the lanes outside
+                    // (r2 may be any value there). Inside, r2 kLutSize < kLutSize, and
+                    // r2 > -1 / kLutSize (a positive form, rounded: kChordMargin's
+                    // comment), so truncation alone gives what clamping to
+                    // [0, kLutSize - 1] first would.
+                    const V k = simd::select<N>(inside, r2 * double(kLutSize), simd::splat<N>(0.0));
+                    take(in, lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>)), is0);
+                }
+            };
+            if (whole >> m & 1) {
+                const Color4* texel = &lv.at(0, it);
+                groups([&](unsigned in, const V& w, int is0) FFMIP_LANES_INLINE_ATTR {
+                    const Color4* p = texel + is0;
                     if (in == kAllLanes) {
                         for (int j = 0; j < N; ++j) weigh(w[j], p[j]);
-                    } else {
-                        for (; in; in &= in - 1) {
-                            const int j = __builtin_ctz(in);
-                            weigh(w[j], p[j]);
-                        }
+                        return;
                     }
-                    continue;
-                }
+                    for (; in; in &= in - 1) {
+                        const int j = __builtin_ctz(in);
+                        weigh(w[j], p[j]);
+                    }
+                });
+                continue;
+            }
+            int row = it;
+            const bool row_in = wrap_index(row, lv.height, mip.wrap_v());
+            groups([&](unsigned in, const V& w, int is0) FFMIP_LANES_INLINE_ATTR {
                 for (; in; in &= in - 1) {
                     const int j = __builtin_ctz(in);
                     int c = is0 + j;
@@ -221,7 +232,7 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
                         weight += w[j];  // black: zero
                     }
                 }
-            }
+            });
         }
     }
     // The unit disc lies inside the ellipse (M >= I), and a disc of radius 1
