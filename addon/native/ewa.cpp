@@ -239,7 +239,8 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
     // holds a texel centre, whose weight is positive.
     FFMIP_DCHECK(weight > 0);
     texels += weighed;
-    return {sum[0] / weight, sum[1] / weight, sum[2] / weight, sum[3] / weight};
+    const Channels mean = sum / weight;
+    return {mean[0], mean[1], mean[2], mean[3]};
 }
 
 }  // namespace
@@ -248,8 +249,8 @@ Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy)
     const Vec2 s0 = texel_scale(mip, 0);
     Vec2 major = fp.r1(), minor = fp.r2();
     auto len0 = [&](Vec2 d) { return length({d.x * s0.x, d.y * s0.y}); };
-    if (len0(major) < len0(minor)) std::swap(major, minor);
     double major_len = len0(major), minor_len = len0(minor);
+    if (major_len < minor_len) std::swap(major, minor), std::swap(major_len, minor_len);
 
     // Cap the anisotropy by widening the minor axis, as pbrt does.
     if (minor_len > 0 && minor_len * max_anisotropy < major_len) {
