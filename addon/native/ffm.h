@@ -41,14 +41,16 @@ class FFMFilter {
     FFMFilter(const MipMap& mip, const FilterOptions& opt);
 
     // Level, window and snapped corners of one footprint.
+    // Twenty ints, in the order plan_lanes (ffm_plan.cpp) stores them: a
+    // lane group's plans are written from lanes four fields at a time.
     struct Plan {
         int level = 0;
         int shape = -1;     // index into shapes_
         int a = 0, b = 0;   // window texels along u, v
         int x0 = 0, y0 = 0; // window's lower-left texel in the level
+        int extent[2] = {}; // grid positions the snapped corners span along u, v, minus one
         int gx[4] = {}, gy[4] = {};  // snapped corners in window grid coordinates
         int pos[4] = {};    // snap position of each corner (TableSpec numbering)
-        int extent[2] = {}; // grid positions the snapped corners span along u, v, minus one
     };
 
     // Eq 9's two table shapes around a footprint's a* (indices into shapes_),
@@ -133,11 +135,11 @@ class FFMFilter {
     // Plans::plan: fp[0..n) to q0[0..n) and their plans, with the fit step
     // where fit (n a multiple of simd::kDoubleLanes, at most 16).
     void plan_block(const Footprint* fp, int n, bool fit, Quad* q0, Plan* window, bool* planned) const;
-    // The plan of footprint k of the lanes r (ffm_plan.cpp's PlanLanes), q0
-    // in level-0 texels: eq 11's level, or with fit the level the search
-    // found first, or search()'s.
+    // The plan p of footprint k of the lanes r (ffm_plan.cpp's PlanLanes), q0
+    // in level-0 texels: as the lanes wrote it, or where they left it to the
+    // search, search()'s.
     template <class Lanes>
-    bool finish_plan(const Quad& q0, const Lanes& r, int k, bool fit, Plan& p) const;
+    bool finish_plan(const Quad& q0, const Lanes& r, int k, Plan& p) const;
     // The fit step's search for q0 with candidates c, from level `from` on.
     bool search(const Quad& q0, const Candidates& c, int from, Plan& p) const;
     // p's shape and level.

@@ -143,35 +143,50 @@ FFMFilter::FFMFilter(const MipMap& mip, const FilterOptions& opt)
 
 namespace {
 
-// What plan_lanes leaves for N footprints, footprint k's in element k: the
-// candidates, the first level the search tries and the corners snapped there.
+// What plan_lanes leaves for N footprints besides their plans, footprint k's
+// in element k: the candidates and the first level the search tries, for the
+// footprints whose plan the search still has to find.
 template <int N>
 struct PlanLanes {
     int64_t i0[N], i1[N], level0[N], level1[N], second_nearer[N];
-    int64_t start[N];         // the search's first level
-    int64_t ok0[N], ok1[N];   // whether candidate 0 (1) holds the corners at start (all bits set) or not (0)
-    int32_t gx[4][N], gy[4][N], x0[N], y0[N], w[N], h[N];  // the corners snapped at start (Snapped)
+    int64_t start[N];   // the search's first level
+    int64_t placed[N];  // whether plan_lanes wrote the whole plan (all bits set) or left it to the search (0)
 
     FFMFilter::Candidates candidates(int k) const {
         return {static_cast<int>(i0[k]), static_cast<int>(i1[k]), static_cast<int>(level0[k]),
                 static_cast<int>(level1[k]), second_nearer[k] != 0};
     }
-    Snapped snapped(int k) const {
-        Snapped s;
-        for (int c = 0; c < 4; ++c) s.gx[c] = gx[c][k], s.gy[c] = gy[c][k];
-        s.x0 = x0[k], s.y0 = y0[k], s.w = w[k], s.h = h[k];
-        return s;
-    }
 };
 
-// The plan's steps in lanes for the L footprints q (level-0 texels), into
-// element g on of r; M the window's texels, shapes (a, M / a) for
-// a = 2^(i+1), i = 0 .. last, levels 0 .. top scaled by level_scale. Every
-// shape's a, b and their ratios are powers of two, made from their exponents;
-// the arithmetic is search()'s and snap()'s, lane by lane.
+// Writes the first `fields` ints of plans out[0..L) (FFMFilter::Plan's order;
+// a multiple of 4, or of L where L is 2) from field[f], which holds field f of
+// the L plans in its lanes: transposed in tiles of up to 4 plans by 4 fields,
+// each tile row one plan's four fields, stored at once.
+template <int L>
+FFMIP_LANES_INLINE void store_plans(const simd::Vec<int32_t, L>* field, int fields, FFMFilter::Plan* out) {
+    constexpr int C = L < 4 ? L : 4;
+    static_assert(sizeof(FFMFilter::Plan) == 20 * sizeof(int) && 20 % C == 0, "a plan is whole tiles of ints");
+    for (int h = 0; h < L; h += C)
+        for (int f = 0; f < fields; f += C) {
+            simd::Vec<int32_t, C> rows[C];
+            for (int c = 0; c < C; ++c) std::memcpy(&rows[c], reinterpret_cast<const int32_t*>(&field[f + c]) + h, sizeof rows[c]);
+            simd::transpose<C, int32_t>(rows);
+            for (int i = 0; i < C; ++i) std::memcpy(reinterpret_cast<int*>(&out[h + i]) + f, &rows[i], sizeof rows[i]);
+        }
+}
+
+// The plan's steps in lanes for the L footprints q (level-0 texels): their
+// plans into out[0..L), and what the search needs into element g on of r; M
+// the window's texels, shapes (a, M / a) for a = 2^(i+1), i = 0 .. last,
+// levels 0 .. top scaled by level_scale. Every shape's a, b and their ratios
+// are powers of two, made from their exponents; the arithmetic is search()'s,
+// snap()'s, choose()'s and place()'s, lane by lane. Without fit, eq 11's
+// level and shape are the plan (its first four fields); with it, where
+// neither candidate holds the corners snapped at the search's first level,
+// the search finds the plan (r.placed).
 template <int L, int N>
 FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int top, const Vec2* level_scale,
-                                   Snapping snapping, PlanLanes<N>& r, int g) {
+                                   Snapping snapping, bool fit, PlanLanes<N>& r, int g, FFMFilter::Plan* out) {
     using D = simd::Vec<double, L>;
     using I = simd::Vec<int64_t, L>;
     using U = simd::Vec<uint64_t, L>;
@@ -180,6 +195,7 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
     auto hi = [](const D* v) { return simd::max<L>(simd::max<L>(v[0], v[1]), simd::max<L>(v[2], v[3])); };
     auto imin = [](const auto& a, const auto& b) { return b < a ? b : a; };  // std::min
     auto imax = [](const auto& a, const auto& b) { return a < b ? b : a; };  // std::max
+    auto narrow = [](const I& v) { return __builtin_convertvector(v, I32); };
     // Guard: a footprint with no extent on an axis has the extent of a tiny
     // one (which also keeps the ratios below normal numbers for the exponents).
     const D tiny = simd::splat<L>(1e-9);
@@ -189,6 +205,7 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
     auto pow2 = [](const I& k) { return (D)((k + 1023) << 52); };  // 2^k, |k| < 1023
     const I top_i = simd::splat<L>(int64_t{top}), last_i = simd::splat<L>(int64_t{last});
     const I zero = simd::splat<L>(int64_t{0}), one = simd::splat<L>(int64_t{1});
+    const I M_i = simd::splat<L>(int64_t{M});
     // floor(log2(a*) - 1) = floor(floor(log2(M du / dv)) / 2) - 1, with
     // floor(e / 2) = floor((e + 1024) / 2) - 512 from the biased exponent e + 1023 >= 1.
     const I e = biased_exponent(static_cast<double>(M) * du / dv);
@@ -211,9 +228,25 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
         return simd::max<L>(pow2(log2_a - log2_b) * rho, pow2(log2_b - log2_a) * inv_rho);
     };
     const I level0 = level_of(i0), level1 = level_of(i1);
+    const I second_nearer = (I)(aspect(i1) < aspect(i0));
+    // The plan's first four fields (choose()) for shape index i at level l.
+    I32 field[20];
+    auto choose = [&](const I& i, const I& l) {
+        field[0] = narrow(l), field[1] = narrow(i);
+        field[2] = narrow(one << (i + 1)), field[3] = narrow(M_i >> (i + 1));
+    };
+    if (!fit) {
+        // finish_plan's choice without the fit step: eq 11's finer level, on
+        // equal levels the nearer aspect.
+        const I second = (level1 < level0) | ((level1 == level0) & second_nearer);
+        choose(second ? i1 : i0, second ? level1 : level0);
+        store_plans<L>(field, 4, out);
+        simd::store<L>(r.placed + g, ~zero);
+        return;
+    }
     simd::store<L>(r.i0 + g, i0), simd::store<L>(r.i1 + g, i1);
     simd::store<L>(r.level0 + g, level0), simd::store<L>(r.level1 + g, level1);
-    simd::store<L>(r.second_nearer + g, (I)(aspect(i1) < aspect(i0)));
+    simd::store<L>(r.second_nearer + g, second_nearer);
 
     // The search's first level, and the corners snapped there (snap()).
     const int64_t slack = snapping == Snapping::Integer ? 1 : 0;
@@ -225,20 +258,31 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
     for (int c = 0; c < 4; ++c) {
         gx[c] = __builtin_convertvector(simd::floor<L>(q.x[c] * sx + offset), I32);
         gy[c] = __builtin_convertvector(simd::floor<L>(q.y[c] * sy + offset), I32);
-        simd::store<L>(r.gx[c] + g, gx[c]), simd::store<L>(r.gy[c] + g, gy[c]);
     }
     const I32 x0 = imin(imin(gx[0], gx[1]), imin(gx[2], gx[3])), y0 = imin(imin(gy[0], gy[1]), imin(gy[2], gy[3]));
     const I32 w = imax(imax(gx[0], gx[1]), imax(gx[2], gx[3])) - x0;
     const I32 h = imax(imax(gy[0], gy[1]), imax(gy[2], gy[3])) - y0;
     simd::store<L>(r.start + g, start);
-    simd::store<L>(r.x0 + g, x0), simd::store<L>(r.y0 + g, y0), simd::store<L>(r.w + g, w), simd::store<L>(r.h + g, h);
     // fits() for each candidate's grid (snap_positions: a or a + 1 positions).
     const I w64 = __builtin_convertvector(w, I), h64 = __builtin_convertvector(h, I);
     auto holds = [&](const I& i, const I& level) {
-        const I a = one << (i + 1), b = simd::splat<L>(int64_t{M}) >> (i + 1);
+        const I a = one << (i + 1), b = M_i >> (i + 1);
         return (level <= start + slack) & (w64 < a + slack) & (h64 < b + slack);
     };
-    simd::store<L>(r.ok0 + g, (I)holds(i0, level0)), simd::store<L>(r.ok1 + g, (I)holds(i1, level1));
+    const I ok0 = (I)holds(i0, level0), ok1 = (I)holds(i1, level1);
+    simd::store<L>(r.placed + g, ok0 | ok1);
+    // Where either holds them, the plan at the first level (finish_plan's
+    // choice, then place()); elsewhere the search overwrites what is stored.
+    const I second = ok1 & (~ok0 | second_nearer);
+    const I shape = second ? i1 : i0;
+    choose(shape, start);
+    const I32 grid_w = narrow((one << (shape + 1)) + slack);
+    field[4] = x0, field[5] = y0, field[6] = w, field[7] = h;
+    for (int c = 0; c < 4; ++c) {
+        field[8 + c] = gx[c] - x0, field[12 + c] = gy[c] - y0;
+        field[16 + c] = field[8 + c] + field[12 + c] * grid_w;
+    }
+    store_plans<L>(field, 20, out);
 }
 
 }  // namespace
@@ -251,22 +295,9 @@ inline void FFMFilter::choose(int shape, int l, Plan& best) const {
 }
 
 template <class Lanes>
-FFMIP_LANES_INLINE bool FFMFilter::finish_plan(const Quad& q0, const Lanes& r, int k, bool fit, Plan& best) const {
-    const Candidates c = r.candidates(k);
-    const Shape* shapes = shapes_.data();
-    if (!fit) {
-        const bool second = c.level1 < c.level0 || (c.level1 == c.level0 && c.second_nearer);
-        choose(second ? c.i1 : c.i0, second ? c.level1 : c.level0, best);
-        return true;
-    }
-    if (r.ok0[k] || r.ok1[k]) {
-        const bool second = r.ok1[k] && (!r.ok0[k] || c.second_nearer);
-        const Shape& sh = shapes[second ? c.i1 : c.i0];
-        choose(second ? c.i1 : c.i0, static_cast<int>(r.start[k]), best);
-        place(r.snapped(k), sh.grid_w, sh.grid_h, best);
-        return true;
-    }
-    return search(q0, c, static_cast<int>(r.start[k]) + 1, best);
+FFMIP_LANES_INLINE bool FFMFilter::finish_plan(const Quad& q0, const Lanes& r, int k, Plan& best) const {
+    if (r.placed[k]) return true;
+    return search(q0, r.candidates(k), static_cast<int>(r.start[k]) + 1, best);
 }
 
 bool FFMFilter::plan(const Quad& q0, bool fit, Plan& best) const {
@@ -279,9 +310,13 @@ void FFMFilter::plan_quads(const Quad* q0, int n, bool fit, Plan* p, bool* plann
     constexpr int L = simd::kDoubleLanes;
     FFMIP_DCHECK(n >= 1 && n <= L);
     PlanLanes<L> r;
+    Plan lanes[L];
     plan_lanes<L>(load_quads<L>(&q0[0].p[0].x, n), opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1,
-                  level_scale_.data(), opt_.snapping, r, 0);
-    for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, fit, p[k]);
+                  level_scale_.data(), opt_.snapping, fit, r, 0, lanes);
+    for (int k = 0; k < n; ++k) {
+        p[k] = lanes[k];
+        planned[k] = finish_plan(q0[k], r, k, p[k]);
+    }
 }
 
 void FFMFilter::plan_block(const Footprint* fp, int n, bool fit, Quad* q0, Plan* window, bool* planned) const {
@@ -295,9 +330,9 @@ void FFMFilter::plan_block(const Footprint* fp, int n, bool fit, Quad* q0, Plan*
         for (int k = 0; k < 4; ++k) q.x[k] = q.x[k] * s.x, q.y[k] = q.y[k] * s.y;
         store_quads<L>(q, &q0[g].p[0].x, L);
         plan_lanes<L>(q, opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1, level_scale_.data(),
-                      opt_.snapping, r, g);
+                      opt_.snapping, fit, r, g, window + g);
     }
-    for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, fit, window[k]);
+    for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, window[k]);
 }
 
 bool FFMFilter::search(const Quad& q0, const Candidates& c, int from, Plan& best) const {
