@@ -133,7 +133,8 @@ class FFMFilter {
     // simd::kDoubleLanes, which is 2 at least (ffm_adaptive's two halves).
     void plan_quads(const Quad* q0, int n, bool fit, Plan* p, bool* planned) const;
     // Plans::plan: fp[0..n) to q0[0..n) and their plans, with the fit step
-    // where fit (n a multiple of simd::kDoubleLanes, at most 16).
+    // where fit (n a multiple of simd::kDoubleLanes, at most 16); with fp
+    // null, the plans of the level-0 quads q0[0..n) as given.
     void plan_block(const Footprint* fp, int n, bool fit, Quad* q0, Plan* window, bool* planned) const;
     // The plan p of footprint k of the lanes r (ffm_plan.cpp's PlanLanes), q0
     // in level-0 texels: as the lanes wrote it, or where they left it to the

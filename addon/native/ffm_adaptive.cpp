@@ -17,9 +17,9 @@ void FFMFilter::prepare_adaptive_block(const Footprint* fp, int n, AdaptivePendi
     using Step = AdaptivePending::Step;
     constexpr int kMaxBlock = 16;  // plan_block's
     FFMIP_DCHECK(n <= kMaxBlock);
-    // The footprints that take FFM's step, planned together once the block's
-    // steps are known: ffm[j] is pixel index[j]'s.
-    Footprint ffm[kMaxBlock];
+    // The footprints that take FFM's step (in level-0 texels), planned
+    // together once the block's steps are known: q0[j] is pixel index[j]'s.
+    Quad q0[kMaxBlock];
     int index[kMaxBlock], count = 0;
     const Vec2 s = texel_scale(mip_, 0);
     for (int k = 0; k < n; ++k) {
@@ -43,16 +43,15 @@ void FFMFilter::prepare_adaptive_block(const Footprint* fp, int n, AdaptivePendi
             prepare_trilinear(mip_, next);
             continue;
         }
-        ffm[count] = next.fp, index[count++] = k;
+        q0[count] = next.q0, index[count++] = k;
     }
     if (count == 0) return;
     // Whole lane groups: the last footprint again in the lanes past count.
     const int lanes = (count + simd::kDoubleLanes - 1) / simd::kDoubleLanes * simd::kDoubleLanes;
-    for (int j = count; j < lanes; ++j) ffm[j] = ffm[count - 1];
-    Quad q0[kMaxBlock];
+    for (int j = count; j < lanes; ++j) q0[j] = q0[count - 1];
     Plan window[kMaxBlock];
     bool planned[kMaxBlock];
-    plan_block(ffm, lanes, true, q0, window, planned);
+    plan_block(nullptr, lanes, true, q0, window, planned);
     for (int j = 0; j < count; ++j) {
         AdaptivePending& next = pending[index[j]];
         next.step = planned[j] ? Step::FFM : Step::Fallback;

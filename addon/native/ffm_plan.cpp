@@ -325,10 +325,15 @@ void FFMFilter::plan_block(const Footprint* fp, int n, bool fit, Quad* q0, Plan*
     PlanLanes<kMaxBlock> r;
     const Vec2 s = texel_scale(mip_, 0);
     for (int g = 0; g < n; g += L) {
-        QuadLanes<L> q = load_quads<L>(&fp[g].uv.p[0].x, L);
-        // to_level0's products.
-        for (int k = 0; k < 4; ++k) q.x[k] = q.x[k] * s.x, q.y[k] = q.y[k] * s.y;
-        store_quads<L>(q, &q0[g].p[0].x, L);
+        QuadLanes<L> q;
+        if (fp) {
+            q = load_quads<L>(&fp[g].uv.p[0].x, L);
+            // to_level0's products.
+            for (int k = 0; k < 4; ++k) q.x[k] = q.x[k] * s.x, q.y[k] = q.y[k] * s.y;
+            store_quads<L>(q, &q0[g].p[0].x, L);
+        } else {
+            q = load_quads<L>(&q0[g].p[0].x, L);
+        }
         plan_lanes<L>(q, opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1, level_scale_.data(),
                       opt_.snapping, fit, r, g, window + g);
     }
