@@ -157,8 +157,14 @@ class FFMFilter {
     // Filters the planned window with table weights, or along the midline of
     // q0 (the unsnapped quad in level-0 texels) where it is collapsed or thin.
     Sample execute(const Plan& p, const Quad& q0);
-    // execute()'s table lookup and collapsed path, apart from its cheap early
-    // exits so that they do not pay for its registers.
+    // Whether every corner of p snapped into one texel (midpoint snapping):
+    // the quad collapses onto that texel's centre, and its midline or box
+    // mean is that texel (common among magnified footprints).
+    bool one_texel(const Plan& p) const;
+    // That texel's sample (FilterPath::FFMCollapsed).
+    Sample texel_sample(const Plan& p) const;
+    // execute()'s midline test, table lookup and collapsed path, apart from
+    // its cheap one-texel exit so that the exit does not pay for their registers.
     __attribute__((noinline)) Sample execute_window(const Plan& p, const Quad& q0);
     const WeightTable& table(int shape);
     // q0 (level-0 texels) in the texels of level l.

@@ -16,10 +16,10 @@ namespace ffmip::FFMIP_ISA_NS {
 // Inline: Plans::prefetch() and prepare_adaptive_block() call it for every pixel.
 inline void FFMFilter::prefetch_window(const Plan& p) const {
     const Level& lv = mip_.level(p.level);
-    // Every corner in one texel (midpoint snapping): that texel is all that
-    // execute() reads, unless the footprint is thin enough for its midline,
-    // which lies in that texel or next to it.
-    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
+    // Every corner in one texel: that texel is all that execute() reads,
+    // unless the footprint is thin enough for its midline, which lies in that
+    // texel or next to it.
+    if (one_texel(p)) {
         if (lv.holds(p.x0, p.y0, 1, 1)) prefetch(&lv.at(p.x0, p.y0));
         return;
     }
@@ -29,6 +29,34 @@ inline void FFMFilter::prefetch_window(const Plan& p) const {
             prefetch(row);
             prefetch(row + p.a - 1);
         }
+}
+
+// Inline, with execute(): run_blocks (filter.cpp) calls finish() for every
+// pixel, and a one-texel pixel is then done without a call. The fallback
+// (trilinear, rare) and execute_window not, so that the common paths do not
+// save and restore the registers they need.
+inline Sample FFMFilter::finish(const Footprint& fp, bool planned, const Plan& p, const Quad& q0) {
+    if (__builtin_expect(!planned, 0)) return fallback(fp);
+    return execute(p, q0);
+}
+
+inline bool FFMFilter::one_texel(const Plan& p) const {
+    return opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0;
+}
+
+inline Sample FFMFilter::texel_sample(const Plan& p) const {
+    Sample r;
+    r.level = static_cast<float>(p.level);
+    r.color = mip_.texel(p.level, p.x0, p.y0);
+    r.texels = 1;
+    r.path = FilterPath::FFMCollapsed;
+    return r;
+}
+
+// A midline_width takes the midline test first, in execute_window.
+inline Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
+    if (!(opt_.midline_width > 0) && one_texel(p)) return texel_sample(p);
+    return execute_window(p, q0);
 }
 
 }  // namespace ffmip::FFMIP_ISA_NS

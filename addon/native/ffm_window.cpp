@@ -174,26 +174,12 @@ const WeightTable& FFMFilter::table(int shape) {
     return *held_[shape];
 }
 
-Sample FFMFilter::execute(const Plan& p, const Quad& q0) {
+Sample FFMFilter::execute_window(const Plan& p, const Quad& q0) {
     if (opt_.midline_width > 0) {
         const Midline midline(at_level(q0, p.level));
         if (midline.thinner_than(opt_.midline_width)) return midline_mean(mip_, p.level, midline, FilterPath::FFMMidline);
+        if (one_texel(p)) return texel_sample(p);
     }
-    // Every corner in one texel (midpoint snapping): the quad collapses onto
-    // that texel's centre, and its midline or box mean is that texel, so it is
-    // read at once (common among magnified footprints).
-    if (opt_.snapping == Snapping::Midpoint && p.extent[0] == 0 && p.extent[1] == 0) {
-        Sample r;
-        r.level = static_cast<float>(p.level);
-        r.color = mip_.texel(p.level, p.x0, p.y0);
-        r.texels = 1;
-        r.path = FilterPath::FFMCollapsed;
-        return r;
-    }
-    return execute_window(p, q0);
-}
-
-Sample FFMFilter::execute_window(const Plan& p, const Quad& q0) {
     Sample r;
     r.level = static_cast<float>(p.level);
     // Corners snapped onto one grid row or column have no area, and take the
@@ -218,13 +204,6 @@ Sample FFMFilter::execute_window(const Plan& p, const Quad& q0) {
     // Snapping took all the area (or, with byte weights, rounded it away).
     if (opt_.collapsed == Collapsed::Box) return collapsed_box(mip_, p, opt_.snapping);
     return midline_mean(mip_, p.level, Midline(at_level(q0, p.level)), FilterPath::FFMCollapsed);
-}
-
-// execute() inline here; the fallback (trilinear, rare) not, so that the
-// common paths do not save and restore the registers it needs.
-Sample FFMFilter::finish(const Footprint& fp, bool planned, const Plan& p, const Quad& q0) {
-    if (__builtin_expect(!planned, 0)) return fallback(fp);
-    return execute(p, q0);
 }
 
 __attribute__((noinline)) Sample FFMFilter::fallback(const Footprint& fp) const { return level_fallback(mip_, fp); }
