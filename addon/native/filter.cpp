@@ -9,6 +9,7 @@
 
 #include "parallel.h"
 #include "ffm_internal.h"  // FFMFilter::prefetch_window, inline, for Plans
+#include "footprint_assembly.h"
 #include "sampling.h"
 #include "simd.h"
 
@@ -151,8 +152,10 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
         case Mode::Nearest: return run_blocks<NearestPlans>(mip, mip, quads, n, threads, out);
         case Mode::Bilinear: return run_blocks<BilinearPlans>(mip, mip, quads, n, threads, out);
         case Mode::Trilinear: return run_blocks<TrilinearPlans>(mip, mip, quads, n, threads, out);
-        case Mode::FootprintAssembly:
-            return run([&](const Footprint& fp) { return sample_footprint_assembly(mip, fp, opt.fa_max_probes); });
+        case Mode::FootprintAssembly: {
+            const FootprintAssembly fa{mip, opt.fa_max_probes};
+            return run_blocks<FootprintAssemblyPlans>(fa, mip, quads, n, threads, out);
+        }
         case Mode::FFM: return run_blocks<FFMFilter::Plans>(ffm, mip, quads, n, threads, out);
         case Mode::FFMAdaptive: return run_blocks<FFMFilter::AdaptivePlans>(ffm, mip, quads, n, threads, out);
         case Mode::FFMExact: return run_blocks<FFMFilter::ExactPlans>(ffm, mip, quads, n, threads, out);

@@ -51,9 +51,8 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp);
 Sample edge_mean(const MipMap& mip, int l, const Quad& q);
 Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n);
 
-// ---- Anisotropic baselines (footprint_assembly.cpp, ewa.cpp) ------------------------
+// ---- Anisotropic baselines (ewa.cpp; footprint assembly: footprint_assembly.h) -------
 
-Sample sample_footprint_assembly(const MipMap& mip, const Footprint& fp, int max_probes);
 Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy);
 
 }  // namespace ffmip::FFMIP_ISA_NS
