@@ -422,6 +422,34 @@ def test_footprint_assembly_matches_numpy(wrap, max_probes):
     assert (r.path == int(ffmip.FilterPath.FOOTPRINT_ASSEMBLY)).all()
 
 
+def test_footprint_assembly_probe_count_rounds_as_log2_near_sqrt2():
+    """N = 2^round(log2(long / width)) where the side ratio lies within a few
+    thousand units in the last place of sqrt(2) 2^k: there the lanes' exponent
+    rule hands the rounding to std::log2 (as Python's math.log2, the same libm).
+    Axis-aligned rectangles of exact UV sides, magnified (level 0, no blend), so
+    that texels = 4 N."""
+    import math
+
+    size, width, max_probes = 64, 0.5, 16  # texels
+    q, want = [], []
+    for k in (1, 2, 3):
+        for ulps in list(range(-6000, 6001, 500)) + list(range(-8, 9)):
+            x0, y0 = 0.25, 0.5
+            side = width * math.sqrt(2) * 2.0**k * (1 + ulps * 2.0**-52)
+            a = ((x0 + side / size) - x0) * size  # the sides in level-0 texels, as the core gets them
+            b = ((y0 + width / size) - y0) * size
+            long_len = math.sqrt(a * a)
+            ratio = long_len / (abs(a * b) / long_len)
+            lg = math.log2(ratio)
+            n = min(2 ** (int(lg) + (lg - int(lg) >= 0.5)), max_probes)  # std::round: halves away from zero
+            q.append([(x0, y0), (x0 + side / size, y0), (x0 + side / size, y0 + width / size), (x0, y0 + width / size)])
+            want.append(4 * n)
+    mip = ffmip.MipMap(random_texture(size, size, 1, seed=3))
+    r = ffmip.filter(mip, np.array(q), mode="footprint_assembly", fa_max_probes=max_probes)
+    assert (r.level == 0).all()
+    np.testing.assert_array_equal(r.texels, want)
+
+
 @pytest.mark.parametrize("wrap_u,wrap_v", [("repeat", "clamp"), ("black", "repeat"), ("clamp", "black")])
 def test_per_axis_wrap_matches_numpy(wrap_u, wrap_v):
     h, w = 13, 22
