@@ -50,44 +50,27 @@ struct BilinearCells {
 };
 
 // bilinear_cell for L points in lanes, in levels of width w and height h
-// (per lane, in texels), into cells g..g + L: the same bits.
+// (per lane, in texels), into cells g..g + L: the same bits. Returns the
+// lanes whose cells lie inside their level (BilinearCell::inside: on the
+// floors it converts, 0 <= i0 < width - 1 and 0 <= j0 < height - 1).
 template <int L, int N>
-FFMIP_LANES_INLINE void bilinear_cells(const simd::Vec<double, L>& w, const simd::Vec<double, L>& h,
-                                       const Vec2Lanes<L>& uv, BilinearCells<N>& cells, int g) {
+FFMIP_LANES_INLINE simd::Mask<L> bilinear_cells(const simd::Vec<double, L>& w, const simd::Vec<double, L>& h,
+                                                const Vec2Lanes<L>& uv, BilinearCells<N>& cells, int g) {
     const simd::Vec<double, L> x = uv.x * w - 0.5, y = uv.y * h - 0.5;
     const simd::Vec<double, L> fx = simd::floor<L>(x), fy = simd::floor<L>(y);
     simd::store<L>(cells.i0 + g, __builtin_convertvector(fx, simd::Vec<int32_t, L>));
     simd::store<L>(cells.j0 + g, __builtin_convertvector(fy, simd::Vec<int32_t, L>));
     simd::store<L>(cells.tx + g, __builtin_convertvector(x - fx, simd::Vec<float, L>));
     simd::store<L>(cells.ty + g, __builtin_convertvector(y - fy, simd::Vec<float, L>));
+    return (fx >= 0) & (fx < w - 1) & (fy >= 0) & (fy < h - 1);
 }
 
-// Bilinear interpolation of level lv over its cell; adds its fetches to texels.
-inline Color4 bilinear_in(const MipMap& mip, const Level& lv, const BilinearCell& cell, int32_t& texels) {
-    const int i0 = cell.i0, j0 = cell.j0;
-    const float tx = cell.tx, ty = cell.ty;
-    texels += 4;
-    if (cell.inside(lv)) {
-        const Color4* row0 = &lv.at(i0, j0);
-        const Color4* row1 = row0 + lv.width;
-        return lerp(lerp(row0[0], row0[1], tx), lerp(row1[0], row1[1], tx), ty);
-    }
-    // Wrap each axis once: two columns and two rows serve all four texels.
-    int i1 = i0 + 1, j1 = j0 + 1, iw = i0, jw = j0;
-    const bool in_i0 = wrap_index(iw, lv.width, mip.wrap_u()), in_i1 = wrap_index(i1, lv.width, mip.wrap_u());
-    const bool in_j0 = wrap_index(jw, lv.height, mip.wrap_v()), in_j1 = wrap_index(j1, lv.height, mip.wrap_v());
-    auto at = [&](bool in_i, int i, bool in_j, int j) { return in_i && in_j ? lv.at(i, j) : Color4{}; };
-    const Color4 bottom = lerp(at(in_i0, iw, in_j0, jw), at(in_i1, i1, in_j0, jw), tx);
-    const Color4 top = lerp(at(in_i0, iw, in_j1, j1), at(in_i1, i1, in_j1, j1), tx);
-    return lerp(bottom, top, ty);
-}
-
-// bilinear_in's interpolation where the cell lies inside its level
-// (cell.inside(lv)), the same bits, and counts no texels. Where registers
-// hold 8 floats, both rows' texel pairs, 32 bytes each, in one vector of two
-// texels, so that the two lerps along x are one ([bottom | top]) before the
-// lerp along y; with 4-float registers the lerps one texel at a time (the
-// wider vectors' shuffles split into single elements there).
+// bilinear_value's interpolation where the cell lies inside its level
+// (cell.inside(lv)). Where registers hold 8 floats, both rows' texel pairs,
+// 32 bytes each, in one vector of two texels, so that the two lerps along x
+// are one ([bottom | top]) before the lerp along y; with 4-float registers the
+// lerps one texel at a time (the wider vectors' shuffles split into single
+// elements there). The same bits either way: each lane's lerps are the same.
 FFMIP_LANES_INLINE Color4 bilinear_inside(const Level& lv, const BilinearCell& cell) {
     const Color4* row0 = &lv.at(cell.i0, cell.j0);
     const Color4* row1 = row0 + lv.width;
@@ -104,6 +87,32 @@ FFMIP_LANES_INLINE Color4 bilinear_inside(const Level& lv, const BilinearCell& c
         const Lanes4 top = __builtin_shufflevector(rows, rows, 4, 5, 6, 7);
         return {bottom + (top - bottom) * cell.ty};
     }
+}
+
+// bilinear_value's interpolation where the cell crosses the level's edge:
+// each axis wrapped once, two columns and two rows serving all four texels.
+// Out of line, so that the loops taking many cells keep only the inside path.
+// The cell by value: its fields are worked out on that path only.
+__attribute__((noinline)) inline Color4 bilinear_wrapped(const MipMap& mip, const Level& lv, BilinearCell cell) {
+    int i1 = cell.i0 + 1, j1 = cell.j0 + 1, iw = cell.i0, jw = cell.j0;
+    const bool in_i0 = wrap_index(iw, lv.width, mip.wrap_u()), in_i1 = wrap_index(i1, lv.width, mip.wrap_u());
+    const bool in_j0 = wrap_index(jw, lv.height, mip.wrap_v()), in_j1 = wrap_index(j1, lv.height, mip.wrap_v());
+    auto at = [&](bool in_i, int i, bool in_j, int j) { return in_i && in_j ? lv.at(i, j) : Color4{}; };
+    const Color4 bottom = lerp(at(in_i0, iw, in_j0, jw), at(in_i1, i1, in_j0, jw), cell.tx);
+    const Color4 top = lerp(at(in_i0, iw, in_j1, j1), at(in_i1, i1, in_j1, j1), cell.tx);
+    return lerp(bottom, top, cell.ty);
+}
+
+// Bilinear interpolation of level lv over its cell, without a texel count
+// (for callers that count a pixel's texels at once).
+FFMIP_LANES_INLINE Color4 bilinear_value(const MipMap& mip, const Level& lv, const BilinearCell& cell) {
+    return cell.inside(lv) ? bilinear_inside(lv, cell) : bilinear_wrapped(mip, lv, cell);
+}
+
+// Bilinear interpolation of level lv over its cell; adds its fetches to texels.
+FFMIP_LANES_INLINE Color4 bilinear_in(const MipMap& mip, const Level& lv, const BilinearCell& cell, int32_t& texels) {
+    texels += 4;
+    return bilinear_value(mip, lv, cell);
 }
 
 // Bilinear interpolation of level l at a UV point; adds its fetches to texels.
