@@ -160,6 +160,36 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
         weight += w;
         sum += w * widen(t);
     };
+    // The LUT weights at r2 in the lanes of inside. The index: r2 kLutSize
+    // truncated, 0 in the lanes outside (r2 may be any value there). Inside,
+    // r2 kLutSize < kLutSize, and r2 > -1 / kLutSize (a positive form,
+    // rounded: kChordMargin's comment), so truncation alone gives what
+    // clamping to [0, kLutSize - 1] first would.
+    auto weights = [&](const simd::Mask<N>& inside, const V& r2) FFMIP_LANES_INLINE_ATTR {
+        const V k = simd::select<N>(inside, r2 * double(kLutSize), simd::splat<N>(0.0));
+        return lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>));
+    };
+    // Weighs the texels p[j] of the lanes j in the bits in (some of the
+    // lanes in the constant full), their weights w.
+    auto weigh_lanes = [&](const Color4* p, unsigned in, const V& w, unsigned full) FFMIP_LANES_INLINE_ATTR {
+        if (in == full) {
+            for (int j = 0; j < N; ++j)
+                if (full >> j & 1) weigh(w[j], p[j]);
+            return;
+        }
+        for (; in; in &= in - 1) {
+            const int j = __builtin_ctz(in);
+            weigh(w[j], p[j]);
+        }
+    };
+    // Two rows inside the level, each at most H texels long, share a lane
+    // group: the first's columns in lanes [0, H), the next's in [H, N). Not
+    // with two lanes, where a pair of one-texel rows costs more than it saves.
+    constexpr bool kPairRows = N >= 4;
+    constexpr int H = N / 2;
+    constexpr unsigned kLowLanes = (1u << H) - 1;
+    const simd::Mask<N> low = lane < static_cast<double>(H);
+    const V half_lane = simd::select<N>(low, lane, lane - static_cast<double>(H));
     // The rows' chords N rows at a time, each lane's arithmetic the scalar.
     const int t0 = static_cast<int>(std::ceil(cy - v_half)), t1 = static_cast<int>(std::floor(cy + v_half));
     for (int r0 = t0; r0 <= t1; r0 += N) {
@@ -196,28 +226,33 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
                     const unsigned in = lane_bits<N>(inside);
                     if (!in) continue;
                     weighed += __builtin_popcount(in);
-                    // The LUT index: r2 kLutSize truncated, 0 in the lanes outside
-                    // (r2 may be any value there). Inside, r2 kLutSize < kLutSize, and
-                    // r2 > -1 / kLutSize (a positive form, rounded: kChordMargin's
-                    // comment), so truncation alone gives what clamping to
-                    // [0, kLutSize - 1] first would.
-                    const V k = simd::select<N>(inside, r2 * double(kLutSize), simd::splat<N>(0.0));
-                    take(in, lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>)), is0);
+                    take(in, weights(inside, r2), is0);
                 }
             };
             if (whole >> m & 1) {
                 const Color4* texel = &lv.at(0, it);
-                groups([&](unsigned in, const V& w, int is0) FFMIP_LANES_INLINE_ATTR {
-                    const Color4* p = texel + is0;
-                    if (in == kAllLanes) {
-                        for (int j = 0; j < N; ++j) weigh(w[j], p[j]);
-                        return;
+                const int n = m + 1;
+                if (kPairRows && s1 - s0 < H && n < N && r0 + n <= t1 && (whole >> n & 1) && s1s[n] - s0s[n] < H) {
+                    const V col = simd::select<N>(low, simd::splat<N>(first[m]), simd::splat<N>(first[n])) + half_lane;
+                    const V row_last = simd::select<N>(low, simd::splat<N>(last[m]), simd::splat<N>(last[n]));
+                    const V ss = col - cx;
+                    const V tt2 = simd::select<N>(low, simd::splat<N>(tt), simd::splat<N>(tts[n]));
+                    const V ctt2 = simd::select<N>(low, simd::splat<N>(ctt), simd::splat<N>(ctts[n]));
+                    const V r2 = (A * ss * ss + B * ss * tt2) + ctt2;
+                    const simd::Mask<N> inside = (r2 < 1.0) & (col <= row_last);
+                    const unsigned in = lane_bits<N>(inside);
+                    if (in) {
+                        weighed += __builtin_popcount(in);
+                        const V w = weights(inside, r2);
+                        weigh_lanes(texel + s0, in & kLowLanes, w, kLowLanes);
+                        // Lane H + j holds column s0s[n] + j of row it + 1.
+                        weigh_lanes(&lv.at(0, it + 1) + s0s[n] - H, in & ~kLowLanes, w, kAllLanes & ~kLowLanes);
                     }
-                    for (; in; in &= in - 1) {
-                        const int j = __builtin_ctz(in);
-                        weigh(w[j], p[j]);
-                    }
-                });
+                    ++m;
+                    continue;
+                }
+                groups([&](unsigned in, const V& w, int is0)
+                           FFMIP_LANES_INLINE_ATTR { weigh_lanes(texel + is0, in, w, kAllLanes); });
                 continue;
             }
             int row = it;
