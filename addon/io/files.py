@@ -15,9 +15,12 @@ or software name is written by either.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import secrets
+import signal
+import threading
 from pathlib import Path
 from typing import Callable
 
@@ -63,12 +66,37 @@ def _write_failed(path: Path, e: OSError) -> ImageFileError:
     return ImageFileError(f"cannot write {str(path)!r}: {e.strerror or e}")
 
 
+@contextlib.contextmanager
+def _interrupts_held():
+    """Holds Ctrl-C (SIGINT) back while the block runs and hands it to the
+    SIGINT handler after it, so that a write, once begun, finishes or fails
+    on its own. A KeyboardInterrupt raised between OpenImageIO's ``open``
+    and its ``write_image`` made the close print libpng's "No IDATs written
+    into file" on stderr. Only a Python handler (the usual one raises
+    KeyboardInterrupt) in the main thread can be held back; elsewhere the
+    block runs as it is."""
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or not callable(previous):
+        yield
+        return
+    held = []
+    signal.signal(signal.SIGINT, lambda signum, frame: held.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if held:  # raised here, it supersedes any error of the block's: the user asked to stop
+            previous(signal.SIGINT, held[0])
+
+
 def _replace_atomically(path, write: Callable[[Path], None]) -> Path:
     """Calls ``write(tmp)`` on a temporary file beside ``path``, then renames
     it onto ``path``: readers see the old file or the whole new one, and a
     failed or interrupted write leaves no temporary behind. An operating
     system error (no permission, the disk full, a file where a folder should
-    be) becomes an :class:`ImageFileError` naming ``path`` and the reason."""
+    be) becomes an :class:`ImageFileError` naming ``path`` and the reason.
+    Ctrl-C during the write takes effect when it has ended (and the
+    temporary is gone)."""
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -82,8 +110,9 @@ def _replace_atomically(path, write: Callable[[Path], None]) -> Path:
     except OSError as e:
         raise _write_failed(path, e) from None
     try:
-        write(tmp)
-        os.replace(tmp, path)
+        with _interrupts_held():
+            write(tmp)
+            os.replace(tmp, path)
     except BaseException as e:  # KeyboardInterrupt too: never leave a temporary
         tmp.unlink(missing_ok=True)
         if isinstance(e, OSError):

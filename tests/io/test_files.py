@@ -4,6 +4,8 @@ order, alpha, deterministic bytes, atomic writes, texture reading."""
 from __future__ import annotations
 
 import os
+import signal
+import types
 import zlib
 
 import numpy as np
@@ -110,6 +112,41 @@ def test_atomic_write_leaves_no_partial_file(tmp_path):
     with pytest.raises(io.ImageFileError, match="cannot write .xyz files"):  # fails inside OpenImageIO's part
         io.write_exr(target.with_suffix(".xyz"), np.ones((2, 2, 4), np.float32))
     assert sorted(p.name for p in target.parent.iterdir()) == ["x.bin"]
+
+
+class _CtrlCBeforeWriteImage:
+    """An OpenImageIO ImageOutput that gets Ctrl-C after ``open``, just
+    before ``write_image``: where a bake's interrupted PNG write once left
+    libpng's "No IDATs written into file" on stderr."""
+
+    def __init__(self, out):
+        self._out = out
+
+    def write_image(self, *args):
+        signal.raise_signal(signal.SIGINT)
+        return self._out.write_image(*args)
+
+    def __getattr__(self, name):
+        return getattr(self._out, name)
+
+
+@pytest.mark.parametrize("write, suffix", [(io.write_png, ".png"), (io.write_exr, ".exr")])
+def test_ctrl_c_during_a_write_takes_effect_after_it(tmp_path, monkeypatch, capfd, write, suffix):
+    image = _image()
+    expected = write(tmp_path / f"expected{suffix}", image).read_bytes()
+    interrupting = types.SimpleNamespace(**{name: getattr(oiio, name) for name in dir(oiio) if not name.startswith("__")})
+    interrupting.ImageOutput = types.SimpleNamespace(create=lambda fmt: _CtrlCBeforeWriteImage(oiio.ImageOutput.create(fmt)))
+    monkeypatch.setattr(io.files, "oiio", interrupting)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            write(tmp_path / f"x{suffix}", image)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert (tmp_path / f"x{suffix}").read_bytes() == expected  # whole, and no temporary beside it
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"expected{suffix}", f"x{suffix}"]
+    assert capfd.readouterr().err == ""
 
 
 def test_file_mode_follows_the_umask_at_write_time(tmp_path):
