@@ -160,14 +160,25 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
         weight += w;
         sum += w * widen(t);
     };
-    // The LUT weights at r2 in the lanes of inside. The index: r2 kLutSize
-    // truncated, 0 in the lanes outside (r2 may be any value there). Inside,
-    // r2 kLutSize < kLutSize, and r2 > -1 / kLutSize (a positive form,
-    // rounded: kChordMargin's comment), so truncation alone gives what
-    // clamping to [0, kLutSize - 1] first would.
-    auto weights = [&](const simd::Mask<N>& inside, const V& r2) FFMIP_LANES_INLINE_ATTR {
+    // A lane group of texels, the columns col of the rows at tt (ctt = C tt
+    // tt; one row's as scalars, two rows' as lanes) up to the columns row_last: r^2 in lanes, each lane's arithmetic
+    // the scalar ((A ss) ss + (B ss) tt) + (C tt) tt, and where any lanes lie
+    // inside the ellipse, take(in, w) with those lanes' bits (counted into
+    // weighed) and their LUT weights.
+    auto group = [&](const V& col, const V& row_last, const auto& tt, const auto& ctt, auto&& take) FFMIP_LANES_INLINE_ATTR {
+        const V ss = col - cx;
+        const V r2 = (A * ss * ss + B * ss * tt) + ctt;
+        const simd::Mask<N> inside = (r2 < 1.0) & (col <= row_last);
+        const unsigned in = lane_bits<N>(inside);
+        if (!in) return;
+        weighed += __builtin_popcount(in);
+        // The LUT index: r2 kLutSize truncated, 0 in the lanes outside (r2
+        // may be any value there). Inside, r2 kLutSize < kLutSize, and r2 >
+        // -1 / kLutSize (a positive form, rounded: kChordMargin's comment),
+        // so truncation alone gives what clamping to [0, kLutSize - 1] first
+        // would.
         const V k = simd::select<N>(inside, r2 * double(kLutSize), simd::splat<N>(0.0));
-        return lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>));
+        take(in, lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>)));
     };
     // Weighs the texels p[j] of the lanes j in the bits in (some of the
     // lanes in the constant full), their weights w.
@@ -212,21 +223,14 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
             const int it = r0 + m, s0 = s0s[m], s1 = s1s[m];
             if (s0 > s1) continue;
             const double tt = tts[m], ctt = ctts[m];
-            // r^2 of N texels at once, each lane's arithmetic the scalar
-            // ((A ss) ss + (B ss) tt) + (C tt) tt; take(in, w, is0) weighs the
-            // texels is0 + j of the lanes j in the bits in, their weights w, in
-            // column order.
+            // take(in, w, is0) weighs the texels is0 + j of the lanes j in the
+            // bits in, their weights w, in column order.
             auto groups = [&](auto&& take) FFMIP_LANES_INLINE_ATTR {
                 const V row_last = simd::splat<N>(last[m]);
                 V col = first[m] + lane;  // whole numbers: exact
                 for (int is0 = s0; is0 <= s1; is0 += N, col += static_cast<double>(N)) {
-                    const V ss = col - cx;
-                    const V r2 = (A * ss * ss + B * ss * tt) + ctt;
-                    const simd::Mask<N> inside = (r2 < 1.0) & (col <= row_last);
-                    const unsigned in = lane_bits<N>(inside);
-                    if (!in) continue;
-                    weighed += __builtin_popcount(in);
-                    take(in, weights(inside, r2), is0);
+                    group(col, row_last, tt, ctt,
+                          [&](unsigned in, const V& w) FFMIP_LANES_INLINE_ATTR { take(in, w, is0); });
                 }
             };
             if (whole >> m & 1) {
@@ -235,19 +239,13 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
                 if (kPairRows && s1 - s0 < H && n < N && r0 + n <= t1 && (whole >> n & 1) && s1s[n] - s0s[n] < H) {
                     const V col = simd::select<N>(low, simd::splat<N>(first[m]), simd::splat<N>(first[n])) + half_lane;
                     const V row_last = simd::select<N>(low, simd::splat<N>(last[m]), simd::splat<N>(last[n]));
-                    const V ss = col - cx;
                     const V tt2 = simd::select<N>(low, simd::splat<N>(tt), simd::splat<N>(tts[n]));
                     const V ctt2 = simd::select<N>(low, simd::splat<N>(ctt), simd::splat<N>(ctts[n]));
-                    const V r2 = (A * ss * ss + B * ss * tt2) + ctt2;
-                    const simd::Mask<N> inside = (r2 < 1.0) & (col <= row_last);
-                    const unsigned in = lane_bits<N>(inside);
-                    if (in) {
-                        weighed += __builtin_popcount(in);
-                        const V w = weights(inside, r2);
+                    group(col, row_last, tt2, ctt2, [&](unsigned in, const V& w) FFMIP_LANES_INLINE_ATTR {
                         weigh_lanes(texel + s0, in & kLowLanes, w, kLowLanes);
                         // Lane H + j holds column s0s[n] + j of row it + 1.
                         weigh_lanes(&lv.at(0, it + 1) + s0s[n] - H, in & ~kLowLanes, w, kAllLanes & ~kLowLanes);
-                    }
+                    });
                     ++m;
                     continue;
                 }
