@@ -9,7 +9,7 @@
 // an axis already one texel wide) the ellipse is shrunk about its centre, in
 // the level's texels, until the shorter vector is at most kMaxShortAxis
 // texels long and the longer at most max_anisotropy times kMaxShortAxis.
-// Each level then weighs fewer than 78 max_anisotropy texels (ewa_level's
+// Each level then weighs fewer than 78 max_anisotropy texels (ellipse_lanes'
 // comment derives it), a pixel fewer than 155 max_anisotropy; the loop
 // visits at most two texels a row beyond those.
 #include <algorithm>
@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "ewa.h"
 #include "sampling.h"
 #include "simd.h"
 
@@ -117,34 +118,15 @@ const std::array<float, kLutSize>& gaussian_lut() {
     return lut;
 }
 
-// The Gaussian-weighted mean of level l over the ellipse of d0, d1 (UV) at uv,
-// in double; adds the texels it weighs to texels.
-//
-// In the level's texels, with a = d0, b = d1 there, the ellipse is
-// {x : x^T M^-1 x < 1}, M = a a^T + b b^T + I (the identity keeps it a texel
-// wide). After the shrink |a|, |b| <= 4 m and min(|a|, |b|) <= 4, m the
-// anisotropy cap, so: its area pi sqrt(det M) <= pi sqrt((1 + |a|^2)(1 + |b|^2))
-// <= 17 pi m; its half-extents sqrt(M_xx), sqrt(M_yy) <= sqrt(|a|^2 + |b|^2 + 1)
-// <= sqrt(33) m. A row holds at most its chord + 1 texels, the chords sum to
-// at most the area plus the longest, and there are at most 2 sqrt(M_yy) + 1
-// rows: at most 17 pi m + 4 sqrt(33) m + 1 < 78 m texels (m >= 1).
-std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2 d1, double max_anisotropy,
-                                int64_t& texels) {
-    const Level& lv = mip.level(l);
-    const Vec2 s = texel_scale(mip, l);
-    const double cx = uv.x * s.x - 0.5, cy = uv.y * s.y - 0.5;
-    Vec2 a{d0.x * s.x, d0.y * s.y}, b{d1.x * s.x, d1.y * s.y};
-    const double la = length(a), lb = length(b);
-    const double shrink =
-        std::min({1.0, kMaxShortAxis / std::min(la, lb), kMaxShortAxis * max_anisotropy / std::max(la, lb)});
-    a = a * shrink, b = b * shrink;
-    // M's entries, and det M as a sum of squares (no cancellation, >= 1).
-    const double P = a.x * a.x + b.x * b.x + 1, S = a.y * a.y + b.y * b.y + 1, R = a.x * a.y + b.x * b.y;
-    const double F = 1 + dot(a, a) + dot(b, b) + cross(a, b) * cross(a, b);
-    // r^2 = x^T M^-1 x = (S ss^2 - 2 R ss tt + P tt^2) / F.
-    const double A = S / F, B = -2 * R / F, C = P / F;
-    const double v_half = std::sqrt(S);
+// A colour's four channels, in double.
+using Channels = simd::Vec<double, 4>;
 
+// The Gaussian-weighted mean of level l over ellipse k of e, in double; adds
+// the texels it weighs to texels.
+template <int M>
+Channels ewa_level(const MipMap& mip, int l, const EwaEllipses<M>& e, int k, int64_t& texels) {
+    const Level& lv = mip.level(l);
+    const double cx = e.cx[k], cy = e.cy[k], A = e.A[k], B = e.B[k], C = e.C[k], R = e.R[k], S = e.S[k], F = e.F[k];
     const auto& lut = gaussian_lut();
     constexpr int N = simd::kDoubleLanes;
     constexpr unsigned kAllLanes = (1u << N) - 1;
@@ -152,7 +134,6 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
     double offsets[N];
     for (int m = 0; m < N; ++m) offsets[m] = m;
     const V lane = simd::load<N>(offsets);
-    using Channels = simd::Vec<double, 4>;
     Channels sum = {0, 0, 0, 0};
     double weight = 0;
     int64_t weighed = 0;  // texels, counted here and not through the reference
@@ -202,8 +183,8 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
     const simd::Mask<N> low = lane < static_cast<double>(H);
     const V half_lane = simd::select<N>(low, lane, lane - static_cast<double>(H));
     // The rows' chords N rows at a time, each lane's arithmetic the scalar.
-    const int t0 = static_cast<int>(std::ceil(cy - v_half)), t1 = static_cast<int>(std::floor(cy + v_half));
-    for (int r0 = t0; r0 <= t1; r0 += N) {
+    const int t1 = e.t1[k];
+    for (int r0 = e.t0[k]; r0 <= t1; r0 += N) {
         const V tts = (static_cast<double>(r0) + lane) - cy;
         // The row's texels [s0, s1]: those within the chord where r^2 < 1 + kChordMargin, a
         // superset of those where the rounded r^2 < 1 (kChordMargin's comment).
@@ -272,61 +253,148 @@ std::array<double, 4> ewa_level(const MipMap& mip, int l, Vec2 uv, Vec2 d0, Vec2
     // holds a texel centre, whose weight is positive.
     FFMIP_DCHECK(weight > 0);
     texels += weighed;
-    const Channels mean = sum / weight;
-    return {mean[0], mean[1], mean[2], mean[3]};
+    return sum / weight;
+}
+
+// Ellipses in lanes, the same bits in each as the scalar set-up: level k of
+// L pixels, with level sizes (w, h) in texels, the centres u (in UV) and the
+// axes major, minor (in UV, the anisotropy capped), into ellipses g..g + L.
+//
+// In the level's texels, with a = major, b = minor there, the ellipse is
+// {x : x^T M^-1 x < 1}, M = a a^T + b b^T + I (the identity keeps it a texel
+// wide). After the shrink |a|, |b| <= 4 m and min(|a|, |b|) <= 4, m the
+// anisotropy cap, so: its area pi sqrt(det M) <= pi sqrt((1 + |a|^2)(1 + |b|^2))
+// <= 17 pi m; its half-extents sqrt(M_xx), sqrt(M_yy) <= sqrt(|a|^2 + |b|^2 + 1)
+// <= sqrt(33) m. A row holds at most its chord + 1 texels, the chords sum to
+// at most the area plus the longest, and there are at most 2 sqrt(M_yy) + 1
+// rows: at most 17 pi m + 4 sqrt(33) m + 1 < 78 m texels (m >= 1).
+template <int L, int N>
+FFMIP_LANES_INLINE void ellipse_lanes(const simd::Vec<double, L>& w, const simd::Vec<double, L>& h,
+                                      const Vec2Lanes<L>& u, const Vec2Lanes<L>& major, const Vec2Lanes<L>& minor,
+                                      double max_anisotropy, EwaEllipses<N>& e, int g) {
+    using D = simd::Vec<double, L>;
+    D ax = major.x * w, ay = major.y * h, bx = minor.x * w, by = minor.y * h;
+    const D la = lane_sqrt<L>(ax * ax + ay * ay), lb = lane_sqrt<L>(bx * bx + by * by);
+    // std::min({1, ..., ...}): the first of the smallest.
+    const D shrink = simd::min<L>(simd::min<L>(simd::splat<L>(1.0), kMaxShortAxis / simd::min<L>(la, lb)),
+                                  kMaxShortAxis * max_anisotropy / simd::max<L>(la, lb));
+    ax = ax * shrink, ay = ay * shrink, bx = bx * shrink, by = by * shrink;
+    // M's entries, and det M as a sum of squares (no cancellation, >= 1).
+    const D P = ax * ax + bx * bx + 1, S = ay * ay + by * by + 1, R = ax * ay + bx * by;
+    const D cross = ax * by - ay * bx;
+    const D F = 1 + (ax * ax + ay * ay) + (bx * bx + by * by) + cross * cross;
+    // r^2 = x^T M^-1 x = (S ss^2 - 2 R ss tt + P tt^2) / F.
+    const D cx = u.x * w - 0.5, cy = u.y * h - 0.5, v_half = lane_sqrt<L>(S);
+    simd::store<L>(e.cx + g, cx);
+    simd::store<L>(e.cy + g, cy);
+    simd::store<L>(e.A + g, S / F);
+    simd::store<L>(e.B + g, -2 * R / F);
+    simd::store<L>(e.C + g, P / F);
+    simd::store<L>(e.R + g, R);
+    simd::store<L>(e.S + g, S);
+    simd::store<L>(e.F + g, F);
+    simd::store<L>(e.t0 + g, __builtin_convertvector(-simd::floor<L>(v_half - cy), simd::Vec<int32_t, L>));  // ceil
+    simd::store<L>(e.t1 + g, __builtin_convertvector(simd::floor<L>(cy + v_half), simd::Vec<int32_t, L>));
 }
 
 }  // namespace
 
-Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy) {
+template <int N>
+void EwaPlans<N>::plan(const Ewa& f, const Footprint* fp) {
+    constexpr int L = simd::kDoubleLanes;
+    static_assert(N % L == 0, "a block is whole lane groups");
+    using D = simd::Vec<double, L>;
+    using I = simd::Vec<int32_t, L>;
+    const MipMap& mip = f.mip;
     const Vec2 s0 = texel_scale(mip, 0);
-    Vec2 major = fp.r1(), minor = fp.r2();
-    auto len0 = [&](Vec2 d) { return length({d.x * s0.x, d.y * s0.y}); };
-    double major_len = len0(major), minor_len = len0(minor);
-    if (major_len < minor_len) std::swap(major, minor), std::swap(major_len, minor_len);
+    const double top = mip.levels() - 1;
+    const I top_level = simd::splat<L>(mip.levels() - 1);
+    // Length in level-0 texels of a vector in UV.
+    auto len0 = [&](const D& x, const D& y) FFMIP_LANES_INLINE_ATTR {
+        const D sx = x * s0.x, sy = y * s0.y;
+        return lane_sqrt<L>(sx * sx + sy * sy);
+    };
+    for (int g = 0; g < N; g += L) {
+        const QuadLanes<L> q = load_quads<L>(&fp[g].uv.p[0].x, L);
+        // Footprint::r1() and r2(), the longer the major axis.
+        const Vec2Lanes<L> r1{((q.x[1] - q.x[0]) + (q.x[2] - q.x[3])) * 0.5, ((q.y[1] - q.y[0]) + (q.y[2] - q.y[3])) * 0.5};
+        const Vec2Lanes<L> r2{((q.x[3] - q.x[0]) + (q.x[2] - q.x[1])) * 0.5, ((q.y[3] - q.y[0]) + (q.y[2] - q.y[1])) * 0.5};
+        const D len1 = len0(r1.x, r1.y), len2 = len0(r2.x, r2.y);
+        const simd::Mask<L> swap = len1 < len2;
+        const Vec2Lanes<L> major{swap ? r2.x : r1.x, swap ? r2.y : r1.y};
+        Vec2Lanes<L> minor{swap ? r1.x : r2.x, swap ? r1.y : r2.y};
+        const D major_len = swap ? len2 : len1;
+        D minor_len = swap ? len1 : len2;
 
-    // Cap the anisotropy by widening the minor axis, as pbrt does.
-    if (minor_len > 0 && minor_len * max_anisotropy < major_len) {
-        const double grow = major_len / (minor_len * max_anisotropy);
-        minor = minor * grow;
-        minor_len *= grow;
-    }
-    if (!(minor_len > 0) && major_len > 0) {
+        // Cap the anisotropy by widening the minor axis, as pbrt does.
+        const simd::Mask<L> capped = (minor_len > 0) & (minor_len * f.max_anisotropy < major_len);
+        const D grow = major_len / (minor_len * f.max_anisotropy);
+        minor = {capped ? minor.x * grow : minor.x, capped ? minor.y * grow : minor.y};
+        minor_len = capped ? minor_len * grow : minor_len;
         // A needle: give it the narrowest width the anisotropy cap allows.
-        minor = Vec2{-major.y, major.x} * (1.0 / max_anisotropy);
-        minor_len = len0(minor);
+        const simd::Mask<L> needle = ~(minor_len > 0) & (major_len > 0);
+        const double narrow = 1.0 / f.max_anisotropy;
+        const Vec2Lanes<L> across{-major.y * narrow, major.x * narrow};
+        minor = {needle ? across.x : minor.x, needle ? across.y : minor.y};
+        minor_len = needle ? len0(across.x, across.y) : minor_len;
+        const simd::Mask<L> point = ~(minor_len > 0);
+
+        const Vec2Lanes<L> c = centers<L>(q);
+        simd::store<L>(center_x + g, c.x);
+        simd::store<L>(center_y + g, c.y);
+        // A footprint many periods wide has its centre periods away from the
+        // corners make_footprints shifted: whole periods off it (the same
+        // texels through the wrap), so the ellipse's texels mostly lie inside
+        // the level.
+        const Vec2Lanes<L> u{c.x - period_shift<L>(c.x, mip.wrap_u()), c.y - period_shift<L>(c.y, mip.wrap_v())};
+        // log2 is negative below 1 (and +0 at 1): no call where the clamp gives +0.
+        D lambdas = simd::splat<L>(0.0);
+        for (int i = 0; i < L; ++i)
+            if (!(minor_len[i] <= 1)) lambdas[i] = std::clamp(std::log2(minor_len[i]), 0.0, top);
+        simd::store<L>(lambda + g, lambdas);
+        const I l = __builtin_convertvector(lambdas, I);  // lambda >= 0: truncation is floor
+        const I points = __builtin_convertvector(point, I);  // -1 where a point
+        simd::store<L>(level + g, l | points);
+        D w, h;
+        level_sizes<L>(mip, l, w, h);
+        ellipse_lanes<L>(w, h, u, major, minor, f.max_anisotropy, ellipse[0], g);
+        // The next level only where some lane has a fraction (finish reads
+        // it for no other).
+        if (!simd::any<L>(lambdas != __builtin_convertvector(l, D))) continue;
+        level_sizes<L>(mip, l < top_level ? l + 1 : top_level, w, h);
+        ellipse_lanes<L>(w, h, u, major, minor, f.max_anisotropy, ellipse[1], g);
     }
-    Vec2 center = fp.center();
+}
+
+template <int N>
+Sample EwaPlans<N>::finish(const Ewa& f, int k) const {
+    const MipMap& mip = f.mip;
     Sample r;
-    r.path = FilterPath::EWA;
-    if (!(minor_len > 0)) {  // a point
-        r.color = bilinear_at(mip, 0, center, r.texels);
+    const int l = level[k];
+    if (l < 0) {  // a point
+        r.color = bilinear_at(mip, 0, {center_x[k], center_y[k]}, r.texels);
         r.path = FilterPath::Bilinear;
         return r;
     }
-    // A footprint many periods wide has its centre periods away from the
-    // corners make_footprints shifted: whole periods off it (the same texels
-    // through the wrap), so the ellipse's texels mostly lie inside the level.
-    center = period_reduced(mip, center);
-    // log2 is negative below 1 (and +0 at 1): no call where the clamp gives +0.
-    const double lambda =
-        minor_len <= 1 ? 0.0 : std::clamp(std::log2(minor_len), 0.0, static_cast<double>(mip.levels() - 1));
-    const int l = static_cast<int>(std::floor(lambda));
-    const double f = static_cast<float>(lambda - l);
-    r.level = static_cast<float>(lambda);
+    r.path = FilterPath::EWA;
+    const double fraction = static_cast<float>(lambda[k] - l);
+    r.level = static_cast<float>(lambda[k]);
     int64_t texels = 0;
-    const std::array<double, 4> fine = ewa_level(mip, l, center, major, minor, max_anisotropy, texels);
-    std::array<double, 4> color = fine;
-    if (f != 0 && l + 1 < mip.levels()) {
-        const std::array<double, 4> coarse = ewa_level(mip, l + 1, center, major, minor, max_anisotropy, texels);
-        for (int c = 0; c < 4; ++c) color[c] = fine[c] + (coarse[c] - fine[c]) * f;
+    const Channels fine = ewa_level(mip, l, ellipse[0], k, texels);
+    Channels color = fine;
+    if (fraction != 0 && l + 1 < mip.levels()) {
+        const Channels coarse = ewa_level(mip, l + 1, ellipse[1], k, texels);
+        color = fine + (coarse - fine) * fraction;
     }
     // In double until here, so the float colour lies within the weighed
     // texels' range (rounding to float is monotone, and their bounds are floats).
-    for (int c = 0; c < 4; ++c) r.color.v[c] = static_cast<float>(color[c]);
+    r.color = narrow(color);
     r.texels = static_cast<int32_t>(std::min<int64_t>(texels, std::numeric_limits<int32_t>::max()));
     return r;
 }
+
+// filter.cpp's block (kBlock).
+template struct EwaPlans<8>;
 
 }  // namespace ffmip::FFMIP_ISA_NS
 

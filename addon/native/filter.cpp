@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "parallel.h"
+#include "ewa.h"
 #include "ffm_internal.h"  // FFMFilter::prefetch_window, inline, for Plans
 #include "footprint_assembly.h"
 #include "sampling.h"
@@ -159,7 +160,10 @@ void filter_batch(const MipMap& mip, const double* quads, int64_t n, const Filte
         case Mode::FFM: return run_blocks<FFMFilter::Plans>(ffm, mip, quads, n, threads, out);
         case Mode::FFMAdaptive: return run_blocks<FFMFilter::AdaptivePlans>(ffm, mip, quads, n, threads, out);
         case Mode::FFMExact: return run_blocks<FFMFilter::ExactPlans>(ffm, mip, quads, n, threads, out);
-        case Mode::EWA: return run([&](const Footprint& fp) { return sample_ewa(mip, fp, opt.ewa_max_anisotropy); });
+        case Mode::EWA: {
+            const Ewa ewa{mip, opt.ewa_max_anisotropy};
+            return run_blocks<EwaPlans>(ewa, mip, quads, n, threads, out);
+        }
         case Mode::Reference: return run([&](const Footprint& fp) { return sample_reference(mip, fp); });
         case Mode::Supersample: return run([&](const Footprint& fp) { return sample_supersample(mip, fp, opt.supersample); });
     }

@@ -51,8 +51,4 @@ Sample sample_reference(const MipMap& mip, const Footprint& fp);
 Sample edge_mean(const MipMap& mip, int l, const Quad& q);
 Sample sample_supersample(const MipMap& mip, const Footprint& fp, int n);
 
-// ---- Anisotropic baselines (ewa.cpp; footprint assembly: footprint_assembly.h) -------
-
-Sample sample_ewa(const MipMap& mip, const Footprint& fp, double max_anisotropy);
-
 }  // namespace ffmip::FFMIP_ISA_NS

@@ -22,4 +22,15 @@ FFMIP_LANES_INLINE simd::Vec<double, 4> widen(const Color4& t) {
 #endif
 }
 
+// Four channels in double rounded to float, each as static_cast rounds it
+// (to nearest): widen's inverse. One AVX instruction; GCC 12's generic
+// conversion goes through memory there too.
+FFMIP_LANES_INLINE Color4 narrow(const simd::Vec<double, 4>& c) {
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    return {reinterpret_cast<Lanes4>(_mm256_cvtpd_ps(reinterpret_cast<__m256d>(c)))};
+#else
+    return {__builtin_convertvector(c, Lanes4)};
+#endif
+}
+
 }  // namespace ffmip::FFMIP_ISA_NS
