@@ -332,6 +332,8 @@ PYBIND11_MODULE(_native, m) {
     });
     m.def("set_worker_spin_us", &set_worker_spin_us, py::arg("microseconds"));
     m.def("worker_spin_us", &worker_spin_us);
+    m.def("set_reference_sums_budget", &RowPrefix::set_budget, py::arg("bytes"));
+    m.def("reference_sums_budget", &RowPrefix::budget);
     m.def("batch_workers", &batch_workers, py::arg("n"), py::arg("mode"), py::arg("threads"));
     m.def("clear_table_memory", [] { TableCache::instance().clear_memory(); });
     m.def("table_cache_stats", [] {

@@ -104,10 +104,21 @@ void MipMap::build_pyramid() const {
     pyramid_built_.store(true, std::memory_order_release);
 }
 
+namespace {
+std::atomic<size_t> row_prefix_budget{RowPrefix::kDefaultBudget};
+}  // namespace
+
+size_t RowPrefix::set_budget(size_t bytes) { return row_prefix_budget.exchange(bytes); }
+size_t RowPrefix::budget() { return row_prefix_budget.load(); }
+
 RowPrefix::RowPrefix(const Level& level0, int channels) : level0_(level0), channels_(channels) {
-    const size_t full = static_cast<size_t>(level0.width + 1) * level0.height * channels * sizeof(double);
-    shift_ = full <= kFullBytes ? 0 : kSparseShift;
-    per_row_ = ((level0.width - 1) >> shift_) + 2;
+    // Kept sums a row at a shift: columns 0, stride, 2 stride, ... <= width - 1, and width.
+    auto per_row = [&](int shift) { return ((level0.width - 1) >> shift) + 2; };
+    const size_t bytes_a_column_of_rows = static_cast<size_t>(level0.height) * channels * sizeof(double);
+    const size_t limit = budget();
+    shift_ = 0;
+    while (shift_ < kMaxShift && per_row(shift_) * bytes_a_column_of_rows > limit) ++shift_;
+    per_row_ = per_row(shift_);
     kept_.resize(static_cast<size_t>(level0.height) * per_row_ * channels);
     const int mask = stride() - 1;
     for (int j = 0; j < level0.height; ++j) {

@@ -75,16 +75,25 @@ struct Level {
 
 // Per-row running sums of level 0 in double precision, for the exact reference:
 // R_j(i) = the sum of texels (m, j) for m < i, per channel, added in order of
-// m. Kept at every column where that takes at most kFullBytes; on a larger
-// texture only every 16 columns and at each row's end (8 bytes per channel per
-// 16 texels, not per texel: docs/memory.md), and extend() adds the at most 15
-// texels after a kept column in the same order, so it gives the bits a sum kept
-// at every column would. (Every column's sums spare those additions where the
-// walk changes row at every step, as on thin footprints.)
+// m. Kept at every column where that takes at most budget() bytes (by default
+// every texture up to 2048 x 2048 RGBA, the largest the bakes use); beyond, at
+// every stride()-th column, the smallest power of two up to 2^kMaxShift whose
+// sums fit the budget (C/2 bytes per texel at 16, whatever the budget), and at
+// each row's end. extend() adds the at most stride() - 1 texels after a kept
+// column in the same order, so it gives the bits a sum kept at every column
+// would. (Every column's sums spare those additions, which the walk makes at
+// each change of row, nearly every step on thin footprints.)
 class RowPrefix {
   public:
-    static constexpr size_t kFullBytes = size_t{16} << 20;  // every column's sums up to this
-    static constexpr int kSparseShift = 4;                  // log2 of the columns between kept sums beyond
+    // 2048 x 2048 RGBA's sums at every column take 8 bytes a channel a texel
+    // (twice level 0) and its row ends a little more: 128.06 MiB, with room.
+    static constexpr size_t kDefaultBudget = size_t{160} << 20;
+    static constexpr int kMaxShift = 4;  // log2 of the most columns between kept sums
+
+    // The budget of the sums built from now on, in bytes (sums already built
+    // keep their stride); returns the one before. Thread-safe.
+    static size_t set_budget(size_t bytes);
+    static size_t budget();
 
     // Sums level0's rows (channels 1..4), stopping with Interrupted
     // (parallel.h) between rows where the work must stop.
@@ -92,7 +101,7 @@ class RowPrefix {
 
     int width() const { return level0_.width; }
     int height() const { return level0_.height; }
-    // Columns from one kept sum to the next: 1 or 2^kSparseShift.
+    // Columns from one kept sum to the next: a power of two up to 2^kMaxShift.
     int stride() const { return 1 << shift_; }
 
     // The kept column at or before column i (i >= 0).

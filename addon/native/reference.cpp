@@ -61,7 +61,7 @@ FFMIP_LANES_INLINE Channels load_channels(const double* p) {
 
 // Running sums R_j(i) for columns i in [0, W] of a level-0 row j, as a
 // RowPrefix kept at every column holds them. A sparse RowPrefix keeps one every
-// 16 columns and the texels after it are added (RowPrefix::extend); the walk
+// stride() columns and the texels after it are added (RowPrefix::extend); the walk
 // asks for neighbouring columns of a row in turn, so the cursor keeps the
 // partial sums of the block of columns it last added up and extends them as
 // far as asked, each addition made once per block visit.
@@ -89,7 +89,7 @@ class PrefixCursor {
     const RowPrefix& rp_;
     const int stride_;
     int row_ = -1, m0_ = 0, filled_ = 0;  // part_[0 .. filled_] = R_row(m0_ .. m0_ + filled_)
-    Channels part_[1 << RowPrefix::kSparseShift];
+    Channels part_[1 << RowPrefix::kMaxShift];
 };
 
 // Running sum R_j(i) of row j for any column i (wrapped row j), per channel
