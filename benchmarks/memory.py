@@ -4,7 +4,7 @@ Each mode runs in a process of its own, which makes a random size x size
 texture (float32, `--channels` channels), wraps it in a MipMap and filters
 `--pixels`^2 footprints that tile the texture (so every row and column is
 reached, as a ground plane's pixels reach them). The table gives, in MiB, the
-process's peak resident memory (getrusage's ru_maxrss) after each step, and
+process's peak resident memory (Linux's VmHWM) after each step, and
 what the MipMap and the filter call added to the peak:
 
     python benchmarks/memory.py                      # 4096^2 RGBA, every mode
@@ -25,8 +25,19 @@ import numpy as np
 
 
 def peak_mib() -> float:
-    """This process's peak resident memory so far, in MiB (Linux: ru_maxrss is in KiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    """This process's peak resident memory so far, in MiB: /proc/self/status's
+    VmHWM, the peak of the program's own memory. getrusage's ru_maxrss (the
+    fallback, where there is no /proc) starts a child at the resident size its
+    parent had when it forked, which exec keeps: under a large parent, such as
+    a test runner, it hides what the child itself grew to."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024  # kB
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
 
 
 def tiling_quads(pixels: int) -> np.ndarray:

@@ -17,16 +17,18 @@ import pytest
 import ffmip
 import reference_impl as R
 from ffmip import _native
-from helpers import convex_quads, random_texture, run_benchmark
+from helpers import BENCHMARKS, convex_quads, random_texture, run_benchmark
 
 CHILD = r"""
-import json, resource, sys
+import json, sys
 import numpy as np
 import ffmip
 from ffmip import _native
+sys.path.insert(0, sys.argv[3])
+from memory import peak_mib
 
 def peak():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # bytes (Linux: KiB)
+    return peak_mib() * 2**20  # bytes
 
 channels = int(sys.argv[1])
 _native.set_reference_sums_budget(int(sys.argv[2]))
@@ -42,8 +44,8 @@ print(json.dumps({"grew": peak() - before, "texture": texels.nbytes}))
 
 
 def _growth(channels: int, budget: int) -> dict:
-    run = subprocess.run([sys.executable, "-c", CHILD, str(channels), str(budget)], capture_output=True, text=True,
-                         timeout=300)
+    run = subprocess.run([sys.executable, "-c", CHILD, str(channels), str(budget), str(BENCHMARKS)],
+                         capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     return json.loads(run.stdout)
 
