@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -43,6 +44,20 @@ print(json.dumps({"grew": peak() - before, "texture": texels.nbytes}))
 """
 
 
+def _under_address_sanitizer() -> bool:
+    """Whether AddressSanitizer's runtime is loaded (`./run sanitize` preloads
+    it, and the children inherit it): its shadow memory and its quarantine of
+    freed blocks then make a resident size measure the sanitizer."""
+    try:
+        return "libasan" in Path("/proc/self/maps").read_text()
+    except OSError:
+        return False
+
+
+measures_memory = pytest.mark.skipif(_under_address_sanitizer(),
+                                     reason="resident sizes under AddressSanitizer are not ffmip's")
+
+
 def _growth(channels: int, budget: int) -> dict:
     run = subprocess.run([sys.executable, "-c", CHILD, str(channels), str(budget), str(BENCHMARKS)],
                          capture_output=True, text=True, timeout=300)
@@ -65,6 +80,7 @@ def budget():
     _native.set_reference_sums_budget(previous)
 
 
+@measures_memory
 def test_reference_sums_keep_every_column_of_2048_rgba_by_default():
     # 2048 x 2048 (the map scene's texture): sums at every column take 8 bytes
     # a channel a texel, twice the float32 texture: 32 MiB for one channel,
@@ -76,6 +92,7 @@ def test_reference_sums_keep_every_column_of_2048_rgba_by_default():
         assert r["grew"] > _sums_bytes(2048, 2048, channels, 1), r  # not kept every 2nd column
 
 
+@measures_memory
 def test_reference_sums_beyond_the_budget_cost_an_eighth_of_the_texture():
     # No budget at all: kept every 16 columns, the sums cost an eighth of the
     # texture, 2 or 8 MiB here.
