@@ -393,8 +393,8 @@ Sample EwaPlans<N>::finish(const Ewa& f, int k) const {
     return r;
 }
 
-// filter.cpp's block (kBlock).
-template struct EwaPlans<8>;
+// The block filter.cpp runs (footprint.h).
+template struct EwaPlans<kBlock>;
 
 }  // namespace ffmip::FFMIP_ISA_NS
 

@@ -50,11 +50,7 @@ inline void store(const FilterOutput& o, int C, int64_t k, const Sample& s) {
     o.path[k] = static_cast<uint8_t>(s.path);
 }
 
-// Pixels whose footprints are set up together, in lanes (footprint.h's
-// make_footprints): a multiple of every copy's simd::kDoubleLanes.
-constexpr int kBlock = 8;
 constexpr int kLanes = simd::kDoubleLanes;
-static_assert(kBlock % kLanes == 0, "a block is whole lane groups");
 
 // The footprints of a block of a chunk's pixels. Value-initialized, so lanes
 // past a chunk's end read finite corners (those of earlier pixels or zeros).

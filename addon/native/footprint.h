@@ -155,6 +155,12 @@ FFMIP_LANES_INLINE Vec2Lanes<N> centers(const QuadLanes<N>& q) {
     return {crosses ? q.x[0] + d1x * t : mean_x, crosses ? q.y[0] + d1y * t : mean_y};
 }
 
+// Pixels whose footprints are set up together, in lanes (make_footprints
+// below), by filter.cpp's run_blocks and the block plans it runs (EwaPlans is
+// compiled for it in ewa.cpp): a multiple of every copy's simd::kDoubleLanes.
+constexpr int kBlock = 8;
+static_assert(kBlock % simd::kDoubleLanes == 0, "a block is whole lane groups");
+
 // Fills fp[i] for quads i < count (count in [1, N]) at corners + 8 i (4
 // corners, u then v each), on N lanes, the same bits in each lane as one pixel
 // alone: valid[i] is false where a corner is not finite or lies beyond 2^28
