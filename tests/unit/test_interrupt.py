@@ -51,12 +51,21 @@ t = time.perf_counter()
 ffmip.filter(mip, q[:4], mode, threads=1, **options)
 estimate = (time.perf_counter() - t) / 4 * len(q) / 2
 print("ready", estimate, flush=True)
-ffmip.filter(mip, q, mode, threads=2, **options)
+try:
+    ffmip.filter(mip, q, mode, threads=2, **options)
+except KeyboardInterrupt:
+    # CLOCK_MONOTONIC is one clock for every process: the parent reads it too.
+    print("stopped", time.monotonic(), flush=True)
+    raise
 print("finished", flush=True)
 """
 
-# Seconds the child may take from SIGINT to its exit.
+# Seconds the call may run on from SIGINT: a few poll intervals, with room for a
+# loaded machine's scheduling.
 DEADLINE = 2.0
+# Seconds the child may take from SIGINT to its exit (the interpreter's
+# shutdown included): only a hang exceeds it.
+EXIT_DEADLINE = 30.0
 
 
 @pytest.mark.parametrize("mode,options,pixels", [("reference", {}, 20_000),
@@ -71,17 +80,20 @@ def test_sigint_stops_a_long_filter_within_the_deadline(mode, options, pixels):
         # Uninterrupted, the batch would run on two threads for `estimate` seconds.
         assert float(line[1]) > 10 * DEADLINE
         time.sleep(1.0)
-        sent = time.perf_counter()
+        sent = time.monotonic()
         child.send_signal(signal.SIGINT)
         out, err = child.communicate(timeout=60)
-        took = time.perf_counter() - sent
+        exited = time.monotonic() - sent
     finally:
         if child.poll() is None:
             child.kill()
             child.wait()
     assert "finished" not in out
     assert "KeyboardInterrupt" in err and child.returncode == -signal.SIGINT, err[-2000:]
-    assert took < DEADLINE, f"{took:.2f} s from SIGINT to exit"
+    stopped = [float(line.split()[1]) for line in out.splitlines() if line.startswith("stopped")]
+    assert len(stopped) == 1, out
+    assert stopped[0] - sent < DEADLINE, f"{stopped[0] - sent:.2f} s from SIGINT to the call's end"
+    assert exited < EXIT_DEADLINE, f"{exited:.2f} s from SIGINT to exit"
 
 
 IN_PROCESS_CHILD = PRELUDE + r"""
