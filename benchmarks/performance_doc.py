@@ -88,7 +88,9 @@ SECTIONS = [
         "Calls alternate between one and two threads; the worker threads either poll for the next "
         "call between calls (the default, `ffmip.worker_spin()`) or sleep at once "
         "(`set_worker_spin(0)`). A CPU-time ratio near 1 means two threads do one thread's work; the "
-        "second table shows what a call pays for its second thread beyond the work they share.",
+        "last column is the machine's own ceiling for the same calls: two processes making them at once, "
+        "one thread each, against one process alone. The second table shows what a call pays for its "
+        "second thread beyond the work they share.",
         needs="2 cores"),
     Section(
         "MIP levels on huge pages", "huge_pages.py",

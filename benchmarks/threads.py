@@ -10,8 +10,11 @@ would land in the calls that follow). A CPU-time ratio near 1 means the two
 threads do the same work as one; above 1, they slow each other down (cache
 lines passing between the cores, shared caches). What the speed-up loses
 beyond that is time a thread waits: for the second thread to wake, or for the
-other to finish. A second table times calls of growing size, where that wait
-shows as a fixed cost.
+other to finish. The last column is the machine's own ceiling for the same
+work: two processes, each making the same one-thread calls at the same time
+(started together at a barrier), against one process alone; it needs no pool
+and shares nothing but the cores and their caches. A second table times calls
+of growing size, where that wait shows as a fixed cost.
 
     python benchmarks/threads.py [--footprints 20000] [--repeats 15] [--size 1024] [--plane 600]
         [--call-sizes 512,1024,2048,4096,8192,32768]
@@ -22,6 +25,7 @@ Needs at least two cores.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import sys
 import time
@@ -59,6 +63,45 @@ def alternate(mip, quads, mode, kw, repeats, spin, warm):
     return {t: (med(wall[t]), med(cpu[t])) for t in (1, 2)}
 
 
+def solo_calls(size, footprints, plane, mode, kw, set_name, repeats, barrier, medians):
+    """A child process's part of `processes_ceiling`: `repeats` one-thread
+    calls, each started at `barrier` (None: alone); puts the median seconds of
+    a call into the queue `medians`."""
+    mip = ffmip.MipMap(synthetic.value_noise(size))
+    quads = footprint_sets(size, footprints, plane)[set_name]
+    ffmip.filter(mip, quads, mode, threads=1, **kw)  # builds the pyramid and the tables
+    seconds = []
+    for _ in range(repeats):
+        if barrier is not None:
+            barrier.wait()
+        t = time.perf_counter()
+        ffmip.filter(mip, quads, mode, threads=1, **kw)
+        seconds.append(time.perf_counter() - t)
+    medians.put(float(np.median(seconds)))
+
+
+def processes_ceiling(args, mode, kw, set_name):
+    """Two processes' throughput over one's (2 at most) for the same calls:
+    one process alone, then two whose calls start together."""
+    spawn = multiprocessing.get_context("spawn")  # a fork would copy this process's worker pool
+
+    def run(n):
+        barrier, medians = (spawn.Barrier(n) if n > 1 else None), spawn.Queue()
+        children = [spawn.Process(target=solo_calls, args=(args.size, args.footprints, args.plane, mode, kw,
+                                                            set_name, args.repeats, barrier, medians))
+                    for _ in range(n)]
+        for c in children:
+            c.start()
+        times = [medians.get() for _ in children]
+        for c in children:
+            c.join()
+            if c.exitcode != 0:
+                raise RuntimeError(f"a timing child exited with {c.exitcode}")
+        return float(np.mean(times))
+
+    return 2 * run(1) / run(2)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--footprints", type=int, default=20000, help="footprints per random set")
@@ -77,8 +120,9 @@ def main() -> int:
     spin_ms = DEFAULT_SPIN * 1e3
     print(f"# ffmip {ffmip.__version__}: two threads against one (value noise {args.size}², medians of {args.repeats})\n")
     print(f"Workers poll {spin_ms:g} ms for the next call (the default), or sleep at once (spin 0).\n")
-    print("| mode | set | ns/px 1 thread | ns/px 2 threads | speed-up | speed-up, spin 0 | CPU time 2 threads / 1, spin 0 |")
-    print("|---|---|---:|---:|---:|---:|---:|")
+    print("| mode | set | ns/px 1 thread | ns/px 2 threads | speed-up | speed-up, spin 0 | CPU time 2 threads / 1, spin 0 "
+          "| two processes / one |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
     for mode, kw in MODES:
         for name, quads in sets.items():
             polling = alternate(mip, quads, mode, kw, args.repeats, DEFAULT_SPIN, sets["grazing_plane"])
@@ -86,7 +130,9 @@ def main() -> int:
             w1, w2 = polling[1][0], polling[2][0]
             (s1, c1), (s2, c2) = sleeping[1], sleeping[2]
             n = len(quads)
-            print(f"| {mode} | {name} | {w1 / n * 1e9:.1f} | {w2 / n * 1e9:.1f} | {w1 / w2:.2f}x | {s1 / s2:.2f}x | {c2 / c1:.2f} |")
+            ceiling = processes_ceiling(args, mode, kw, name)
+            print(f"| {mode} | {name} | {w1 / n * 1e9:.1f} | {w2 / n * 1e9:.1f} | {w1 / w2:.2f}x | {s1 / s2:.2f}x "
+                  f"| {c2 / c1:.2f} | {ceiling:.2f}x |")
 
     # Calls of growing size: two threads' time minus half of one thread's is
     # what a call pays for having a second thread, beyond the work it shares.

@@ -78,6 +78,12 @@ def test_performance_doc_quick_run_writes_every_section(tmp_path):
             assert (tmp_path / link).is_file(), link
     for title in ("Two threads against one", "MIP levels on huge pages"):
         assert "| mode |" in body[title] or "Not run:" in body[title], body[title]
+    threads = body["Two threads against one"]
+    if "Not run:" not in threads:
+        # every row of the first table has the two-process ceiling, a ratio
+        rows = re.findall(r"^\| (?:trilinear|ffm|ffm_exact) \| (?:isotropic|aniso_4|aniso_16|grazing_plane) \|.*$",
+                          threads, re.M)
+        assert len(rows) == 12 and all(re.search(r"\| \d+\.\d\dx \|$", r) for r in rows), threads
     farm = body["Farm chunks"]
     assert ("| one job |" in farm and "Overhead per chunk" in farm) or "Not run:" in farm, farm
 
