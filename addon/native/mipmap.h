@@ -35,14 +35,23 @@ enum class Wrap : uint8_t {
              // Blender's Image Texture MIRROR extension
 };
 
+// i mod p in [0, p) for an i outside [0, p) (p > 0). Indices beside a texture
+// mostly lie within one period of it (footprints are shifted to the first
+// period), and those take no division.
+inline int wrap_period(int i, int p) {
+    const int k = i < 0 ? i + p : i - p;  // no overflow: p is added to a negative i only
+    if (static_cast<unsigned>(k) < static_cast<unsigned>(p)) return k;
+    const int r = i % p;
+    return r < 0 ? r + p : r;
+}
+
 // One axis's wrap rule applied to a texel index. Returns false where the texel
 // lies outside the texture under Black (it then reads as zero in every channel).
 inline bool wrap_index(int& i, int n, Wrap wrap) {
     if (static_cast<unsigned>(i) < static_cast<unsigned>(n)) return true;
     switch (wrap) {
         case Wrap::Repeat:
-            i %= n;
-            if (i < 0) i += n;
+            i = wrap_period(i, n);
             return true;
         case Wrap::Clamp:
             i = i < 0 ? 0 : n - 1;
@@ -51,8 +60,7 @@ inline bool wrap_index(int& i, int n, Wrap wrap) {
             break;
         case Wrap::Mirror: {
             const int period = 2 * n;
-            i %= period;
-            if (i < 0) i += period;
+            if (static_cast<unsigned>(i) >= static_cast<unsigned>(period)) i = wrap_period(i, period);
             if (i >= n) i = period - 1 - i;
             return true;
         }
@@ -127,11 +135,14 @@ class RowPrefix {
         FFMIP_DCHECK(m >= 0 && m + to <= width() && j >= 0 && j < height());
         for (int k = from; k < to; ++k) part[k + 1] = part[k] + widen(level0_.at(m + k, j));
     }
-    // R_j(i) in place, for i in [0, width], where stride() is 1.
+    // R_j(i) in place, for i in [0, width], where stride() is 1: row j's sums
+    // lie row_pitch() * j doubles after row 0's, column i's i * channels
+    // doubles after column 0's.
     const double* at(int i, int j) const {
         FFMIP_DCHECK(shift_ == 0 && i >= 0 && i <= width() && j >= 0 && j < height());
-        return &kept_[(static_cast<size_t>(j) * per_row_ + i) * channels_];
+        return &kept_[static_cast<size_t>(j) * row_pitch() + static_cast<size_t>(i) * channels_];
     }
+    size_t row_pitch() const { return static_cast<size_t>(per_row_) * channels_; }
     // R_j(width): the row's total, channels_ values.
     const double* total(int j) const { return &kept_[(static_cast<size_t>(j) * per_row_ + per_row_ - 1) * channels_]; }
 

@@ -173,6 +173,10 @@ __attribute__((flatten)) Sample reference_box_mean(const MipMap& mip, const Foot
     // The last piece's grid row, and where it wraps to (row_in: inside the texture).
     int last_j = 0, row = 0;
     bool row_in = wrap_index(row, H, wrap_v);
+    // In place: row 0's sums and texels, the rows' pitch and column i_ref's offset.
+    const double* const sums0 = ref_in_place ? rp.at(0, 0) : nullptr;
+    const size_t sums_pitch = rp.row_pitch(), ref_offset = static_cast<size_t>(i_ref) * C;
+    const Color4* const texels0 = &l0.at(0, 0);
     auto read_texel = [&](int i, int row) FFMIP_LANES_INLINE_ATTR {
         const Color4 t = i >= 0 && i < W ? l0.at(i, row) : mip.texel(0, i, row);
         t_minus_a = widen(t) - anchor_d;
@@ -184,7 +188,7 @@ __attribute__((flatten)) Sample reference_box_mean(const MipMap& mip, const Foot
         const double fx = 0.5 * (a.x + b.x) - i;
         if (j != last_j) {
             // Pieces mostly stay in a row: its wrap (a division under repeat
-            // and mirror) once per row change.
+            // and mirror far from the texture) once per row change.
             last_j = j, row = j;
             row_in = wrap_index(row, H, wrap_v);
         }
@@ -193,21 +197,23 @@ __attribute__((flatten)) Sample reference_box_mean(const MipMap& mip, const Foot
             integral -= dy * anchor_d * ((i - i_ref) + fx);
             return;
         }
-        if (row == cur_row && i == cur_i + 1) {
-            D += t_minus_a;
-            read_texel(i, row);
-        } else if (row != cur_row || i != cur_i) {
-            Channels at_i, at_ref;
-            if (ref_in_place && i >= 0 && i <= W) {
-                at_i = load_channels<C>(rp.at(i, row)), at_ref = load_channels<C>(rp.at(i_ref, row));
+        if (row != cur_row || i != cur_i) {
+            if (row == cur_row && i == cur_i + 1) {
+                D += t_minus_a;
+                read_texel(i, row);
+            } else if (ref_in_place && static_cast<unsigned>(i) < static_cast<unsigned>(W)) {
+                // Column i and its texel in place (ref_in_place: i_ref too).
+                const double* sums = sums0 + static_cast<size_t>(row) * sums_pitch;
+                D = (load_channels<C>(sums + static_cast<size_t>(i) * C) - load_channels<C>(sums + ref_offset)) -
+                    anchor_d * static_cast<double>(i - i_ref);
+                t_minus_a = widen(texels0[static_cast<size_t>(row) * W + i]) - anchor_d;
             } else {
-                at_i = row_sum<C>(mip, rp, prefix_i, i, row);
-                at_ref = row_sum<C>(mip, rp, prefix_ref, i_ref, row);
+                D = (row_sum<C>(mip, rp, prefix_i, i, row) - row_sum<C>(mip, rp, prefix_ref, i_ref, row)) -
+                    anchor_d * static_cast<double>(i - i_ref);
+                read_texel(i, row);
             }
-            D = (at_i - at_ref) - anchor_d * static_cast<double>(i - i_ref);
-            read_texel(i, row);
+            cur_row = row, cur_i = i;
         }
-        cur_row = row, cur_i = i;
         integral += dy * (D + t_minus_a * fx);
     };
     for (int l = 0; l < region.loops; ++l) {
