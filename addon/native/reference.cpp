@@ -177,13 +177,18 @@ __attribute__((flatten)) Sample reference_box_mean(const MipMap& mip, const Foot
     const double* const sums0 = ref_in_place ? rp.at(0, 0) : nullptr;
     const size_t sums_pitch = rp.row_pitch(), ref_offset = static_cast<size_t>(i_ref) * C;
     const Color4* const texels0 = &l0.at(0, 0);
+    // Under repeat, column i one period beside the texture as k in [0, W)
+    // (i in [0, W) as itself; any other as an index outside [0, W)).
+    const bool repeat_u = mip.wrap_u() == Wrap::Repeat;
+    auto column_in_period = [W](int i) { return static_cast<unsigned>(i) < static_cast<unsigned>(W) ? i : i < 0 ? i + W : i - W; };
     auto read_texel = [&](int i, int row) FFMIP_LANES_INLINE_ATTR {
         const Color4 t = i >= 0 && i < W ? l0.at(i, row) : mip.texel(0, i, row);
         t_minus_a = widen(t) - anchor_d;
     };
     auto piece = [&](int i, int j, Vec2 a, Vec2 b) {
         const double dy = (b.y - a.y) * sign;
-        if ((++pieces & 0xffff) == 0) check_interrupt();
+        // Rare: the registers the pieces use stay theirs, not saved around this call.
+        if (__builtin_expect((++pieces & 0xffff) == 0, 0)) check_interrupt();
         if (dy == 0) return;
         const double fx = 0.5 * (a.x + b.x) - i;
         if (j != last_j) {
@@ -201,12 +206,16 @@ __attribute__((flatten)) Sample reference_box_mean(const MipMap& mip, const Foot
             if (row == cur_row && i == cur_i + 1) {
                 D += t_minus_a;
                 read_texel(i, row);
-            } else if (ref_in_place && static_cast<unsigned>(i) < static_cast<unsigned>(W)) {
-                // Column i and its texel in place (ref_in_place: i_ref too).
+            } else if (const int k = repeat_u ? column_in_period(i) : i;
+                       ref_in_place && static_cast<unsigned>(k) < static_cast<unsigned>(W)) {
+                // Column i, or under repeat the column k one period from it,
+                // and its texel in place (ref_in_place: i_ref too): row_sum's
+                // sums, q whole rows and R(k), with q = 0 left out.
                 const double* sums = sums0 + static_cast<size_t>(row) * sums_pitch;
-                D = (load_channels<C>(sums + static_cast<size_t>(i) * C) - load_channels<C>(sums + ref_offset)) -
-                    anchor_d * static_cast<double>(i - i_ref);
-                t_minus_a = widen(texels0[static_cast<size_t>(row) * W + i]) - anchor_d;
+                Channels at_i = load_channels<C>(sums + static_cast<size_t>(k) * C);
+                if (k != i) at_i = static_cast<double>(i < 0 ? -1 : 1) * load_channels<C>(sums + W * C) + at_i;
+                D = (at_i - load_channels<C>(sums + ref_offset)) - anchor_d * static_cast<double>(i - i_ref);
+                t_minus_a = widen(texels0[static_cast<size_t>(row) * W + k]) - anchor_d;
             } else {
                 D = (row_sum<C>(mip, rp, prefix_i, i, row) - row_sum<C>(mip, rp, prefix_ref, i_ref, row)) -
                     anchor_d * static_cast<double>(i - i_ref);
