@@ -49,23 +49,20 @@ inline int wrap_period(int i, int p) {
 // lies outside the texture under Black (it then reads as zero in every channel).
 inline bool wrap_index(int& i, int n, Wrap wrap) {
     if (static_cast<unsigned>(i) < static_cast<unsigned>(n)) return true;
-    switch (wrap) {
-        case Wrap::Repeat:
-            i = wrap_period(i, n);
-            return true;
-        case Wrap::Clamp:
-            i = i < 0 ? 0 : n - 1;
-            return true;
-        case Wrap::Black:
-            break;
-        case Wrap::Mirror: {
-            const int period = 2 * n;
-            if (static_cast<unsigned>(i) >= static_cast<unsigned>(period)) i = wrap_period(i, period);
-            if (i >= n) i = period - 1 - i;
-            return true;
-        }
+    // Tested in this order, the commonest first (a switch tests Repeat last).
+    if (wrap == Wrap::Repeat) {
+        i = wrap_period(i, n);
+        return true;
     }
-    return false;
+    if (wrap == Wrap::Clamp) {
+        i = i < 0 ? 0 : n - 1;
+        return true;
+    }
+    if (wrap == Wrap::Black) return false;
+    const int period = 2 * n;  // Mirror
+    if (static_cast<unsigned>(i) >= static_cast<unsigned>(period)) i = wrap_period(i, period);
+    if (i >= n) i = period - 1 - i;
+    return true;
 }
 
 struct Level {
