@@ -173,7 +173,10 @@ __attribute__((flatten)) Sample reference_box_mean(const MipMap& mip, const Foot
     // The last piece's grid row, and where it wraps to (row_in: inside the texture).
     int last_j = 0, row = 0;
     bool row_in = wrap_index(row, H, wrap_v);
-    // In place: row 0's sums and texels, the rows' pitch and column i_ref's offset.
+    // Columns [0, in_place) are read in place: all W where i_ref's sums are,
+    // else none; from row 0's sums and texels, the rows' pitch and column
+    // i_ref's offset.
+    const unsigned in_place = ref_in_place ? W : 0;
     const double* const sums0 = ref_in_place ? rp.at(0, 0) : nullptr;
     const size_t sums_pitch = rp.row_pitch(), ref_offset = static_cast<size_t>(i_ref) * C;
     const Color4* const texels0 = &l0.at(0, 0);
@@ -207,7 +210,7 @@ __attribute__((flatten)) Sample reference_box_mean(const MipMap& mip, const Foot
                 D += t_minus_a;
                 read_texel(i, row);
             } else if (const int k = repeat_u ? column_in_period(i) : i;
-                       ref_in_place && static_cast<unsigned>(k) < static_cast<unsigned>(W)) {
+                       static_cast<unsigned>(k) < in_place) {
                 // Column i, or under repeat the column k one period from it,
                 // and its texel in place (ref_in_place: i_ref too): row_sum's
                 // sums, q whole rows and R(k), with q = 0 left out.
