@@ -16,6 +16,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "ewa.h"
@@ -88,29 +89,12 @@ FFMIP_LANES_INLINE simd::Vec<double, N> lane_sqrt(const simd::Vec<double, N>& v)
     return r;
 }
 
-// lut[k] per lane, widened to double (exact); every k in [0, kLutSize).
-template <int N>
-FFMIP_LANES_INLINE simd::Vec<double, N> lut_weights(const float* lut, const simd::Vec<int32_t, N>& k) {
-#if defined(FFMIP_ISA_AVX512)
-    if constexpr (N == 8)
-        return reinterpret_cast<simd::Vec<double, N>>(_mm512_mask_cvtps_pd(
-            _mm512_setzero_pd(), 0xff, _mm256_i32gather_ps(lut, reinterpret_cast<__m256i>(k), 4)));
-#endif
-#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
-    if constexpr (N == 4)
-        return reinterpret_cast<simd::Vec<double, N>>(
-            _mm256_cvtps_pd(_mm_i32gather_ps(lut, reinterpret_cast<__m128i>(k), 4)));
-#endif
-    simd::Vec<double, N> w;
-    for (int i = 0; i < N; ++i) w[i] = lut[k[i]];
-    return w;
-}
-
 // exp(-alpha r^2) - exp(-alpha) at r^2 = k / kLutSize: zero at the ellipse's
 // rim, positive inside (the last entry is exp(-alpha 127/128) - exp(-alpha)).
-const std::array<float, kLutSize>& gaussian_lut() {
-    static const std::array<float, kLutSize> lut = [] {
-        std::array<float, kLutSize> t{};
+// Rounded to float, held in double (exact), so a weight takes no conversion.
+const std::array<double, kLutSize>& gaussian_lut() {
+    static const std::array<double, kLutSize> lut = [] {
+        std::array<double, kLutSize> t{};
         for (int k = 0; k < kLutSize; ++k)
             t[k] = static_cast<float>(std::exp(-kAlpha * k / kLutSize) - std::exp(-kAlpha));
         return t;
@@ -121,16 +105,39 @@ const std::array<float, kLutSize>& gaussian_lut() {
 // A colour's four channels, in double.
 using Channels = simd::Vec<double, 4>;
 
+// LUT indices a tile holds per lane (ewa_level): kTileColumns columns of N
+// rows, or kTileColumns lane groups of one row's columns.
+constexpr int kTileColumns = 16;
+
+// The largest lane of v.
+template <int N>
+FFMIP_LANES_INLINE double lane_max(const simd::Vec<double, N>& v) {
+    if constexpr (N == 1) {
+        return v[0];
+    } else {
+        simd::Vec<double, N / 2> lo, hi;
+        std::memcpy(&lo, &v, sizeof lo);
+        std::memcpy(&hi, reinterpret_cast<const char*>(&v) + sizeof lo, sizeof hi);
+        return lane_max<N / 2>(simd::max<N / 2>(lo, hi));
+    }
+}
+
 // The Gaussian-weighted mean of level l over ellipse k of e, in double; adds
 // the texels it weighs to texels.
+//
+// N rows at a time (N = kDoubleLanes): their chords in the row lanes, then
+// r^2 and the LUT index of each texel within the chords, a tile of them, in
+// the row lanes column by column (rows of more than kTileColumns texels: a
+// row at a time, in column lanes); then the tile's texels weighed one by one
+// in texel order (rows, then columns), so the sums are the scalar loop's.
 template <int M>
 Channels ewa_level(const MipMap& mip, int l, const EwaEllipses<M>& e, int k, int64_t& texels) {
     const Level& lv = mip.level(l);
     const double cx = e.cx[k], cy = e.cy[k], A = e.A[k], B = e.B[k], C = e.C[k], R = e.R[k], S = e.S[k], F = e.F[k];
     const auto& lut = gaussian_lut();
     constexpr int N = simd::kDoubleLanes;
-    constexpr unsigned kAllLanes = (1u << N) - 1;
     using V = simd::Vec<double, N>;
+    using I = simd::Vec<int32_t, N>;
     double offsets[N];
     for (int m = 0; m < N; ++m) offsets[m] = m;
     const V lane = simd::load<N>(offsets);
@@ -141,112 +148,109 @@ Channels ewa_level(const MipMap& mip, int l, const EwaEllipses<M>& e, int k, int
         weight += w;
         sum += w * widen(t);
     };
-    // A lane group of texels, the columns col of the rows at tt (ctt = C tt
-    // tt; one row's as scalars, two rows' as lanes) up to the columns row_last: r^2 in lanes, each lane's arithmetic
-    // the scalar ((A ss) ss + (B ss) tt) + (C tt) tt, and where any lanes lie
-    // inside the ellipse, take(in, w) with those lanes' bits (counted into
-    // weighed) and their LUT weights.
-    auto group = [&](const V& col, const V& row_last, const auto& tt, const auto& ctt, auto&& take) FFMIP_LANES_INLINE_ATTR {
-        const V ss = col - cx;
-        const V r2 = (A * ss * ss + B * ss * tt) + ctt;
-        const simd::Mask<N> inside = (r2 < 1.0) & (col <= row_last);
-        const unsigned in = lane_bits<N>(inside);
-        if (!in) return;
-        weighed += __builtin_popcount(in);
-        // The LUT index: r2 kLutSize truncated, 0 in the lanes outside (r2
-        // may be any value there). Inside, r2 kLutSize < kLutSize, and r2 >
-        // -1 / kLutSize (a positive form, rounded: kChordMargin's comment),
-        // so truncation alone gives what clamping to [0, kLutSize - 1] first
-        // would.
-        const V k = simd::select<N>(inside, r2 * double(kLutSize), simd::splat<N>(0.0));
-        take(in, lut_weights<N>(lut.data(), __builtin_convertvector(k, simd::Vec<int32_t, N>)));
-    };
-    // Weighs the texels p[j] of the lanes j in the bits in (some of the
-    // lanes in the constant full), their weights w.
-    auto weigh_lanes = [&](const Color4* p, unsigned in, const V& w, unsigned full) FFMIP_LANES_INLINE_ATTR {
-        if (in == full) {
-            for (int j = 0; j < N; ++j)
-                if (full >> j & 1) weigh(w[j], p[j]);
-            return;
-        }
-        for (; in; in &= in - 1) {
-            const int j = __builtin_ctz(in);
-            weigh(w[j], p[j]);
+    // index[j N + m]: the LUT index of the texel in lane m of step j, -1
+    // where it lies outside the ellipse or past its row's last column.
+    int32_t index[kTileColumns * N];
+    // Steps j < n of texels in lanes, the columns col + j step of the rows
+    // at tt (ctt = C tt tt) up to the columns last: r^2 per lane as the
+    // scalar ((A ss) ss + (B ss) tt) + (C tt) tt, and its LUT index: r^2
+    // kLutSize truncated. Inside, r2 kLutSize < kLutSize, and r2 > -1 /
+    // kLutSize (a positive form, rounded: kChordMargin's comment), so
+    // truncation alone gives what clamping to [0, kLutSize - 1] first would.
+    auto fill = [&](V col, double step, const V& last, const V& tt, const V& ctt, int n) FFMIP_LANES_INLINE_ATTR {
+        for (int j = 0; j < n; ++j, col += step) {
+            const V ss = col - cx;
+            const V r2 = (A * ss * ss + B * ss * tt) + ctt;
+            const simd::Mask<N> inside = (r2 < 1.0) & (col <= last);
+            const V q = simd::select<N>(inside, r2 * double(kLutSize), simd::splat<N>(-1.0));
+            simd::store<N>(index + j * N, __builtin_convertvector(q, I));
         }
     };
-    // Two rows inside the level, each at most H texels long, share a lane
-    // group: the first's columns in lanes [0, H), the next's in [H, N). Not
-    // with two lanes, where a pair of one-texel rows costs more than it saves.
-    constexpr bool kPairRows = N >= 4;
-    constexpr int H = N / 2;
-    constexpr unsigned kLowLanes = (1u << H) - 1;
-    const simd::Mask<N> low = lane < static_cast<double>(H);
-    const V half_lane = simd::select<N>(low, lane, lane - static_cast<double>(H));
+    // Weighs the n texels p[j] in column order whose LUT indices are q[j
+    // stride].
+    auto weigh_texels = [&](const Color4* p, const int32_t* q, int n, int stride) FFMIP_LANES_INLINE_ATTR {
+        for (int j = 0; j < n; ++j) {
+            if (q[j * stride] < 0) continue;
+            ++weighed;
+            weigh(lut[q[j * stride]], p[j]);
+        }
+    };
+    // The weights of n black texels (zero) whose LUT indices are q[j stride].
+    auto weigh_black = [&](const int32_t* q, int n, int stride) {
+        for (int j = 0; j < n; ++j) {
+            if (q[j * stride] < 0) continue;
+            ++weighed;
+            weight += lut[q[j * stride]];
+        }
+    };
+    // The same for the n texels from column s0 of row it, the columns through the wrap.
+    auto weigh_wrapped = [&](int row, bool row_in, int s0, const int32_t* q, int n, int stride) FFMIP_LANES_INLINE_ATTR {
+        for (int j = 0; j < n; ++j) {
+            if (q[j * stride] < 0) continue;
+            ++weighed;
+            const double w = lut[q[j * stride]];
+            int c = s0 + j;
+            if (row_in && wrap_index(c, lv.width, mip.wrap_u())) {
+                weigh(w, lv.at(c, row));
+            } else {
+                weight += w;  // black: zero
+            }
+        }
+    };
+    const Color4* texels0 = lv.texels.data();
+    const double width = lv.width;
     // The rows' chords N rows at a time, each lane's arithmetic the scalar.
     const int t1 = e.t1[k];
     for (int r0 = e.t0[k]; r0 <= t1; r0 += N) {
-        const V tts = (static_cast<double>(r0) + lane) - cy;
+        const V rows = static_cast<double>(r0) + lane;
+        const V tts = rows - cy;
         // The row's texels [s0, s1]: those within the chord where r^2 < 1 + kChordMargin, a
         // superset of those where the rounded r^2 < 1 (kChordMargin's comment).
         const V mids = R * tts / S,
                 halfs = lane_sqrt<N>(F * simd::max<N>(simd::splat<N>(0.0), (1 + kChordMargin) * S - tts * tts)) / S;
         const V lo = cx + mids - halfs, hi = cx + mids + halfs;
-        const V first = -simd::floor<N>(-lo), last = simd::floor<N>(hi);  // ceil(lo), floor(hi)
+        const V first = -simd::floor<N>(-lo);  // ceil(lo)
+        // floor(hi); none past the ellipse's last row.
+        const V last = simd::select<N>(rows <= static_cast<double>(t1), simd::floor<N>(hi), first - 1.0);
         const V ctts = C * tts * tts;
-        // The rows whose texels [s0, s1] all lie inside the level: no wrap.
-        const V rows = static_cast<double>(r0) + lane;
-        const unsigned whole = lane_bits<N>((rows >= 0.0) & (rows < static_cast<double>(lv.height)) &
-                                            (first >= 0.0) & (last < static_cast<double>(lv.width)));
-        int32_t s0s[N], s1s[N];
-        simd::store<N>(s0s, __builtin_convertvector(first, simd::Vec<int32_t, N>));
-        simd::store<N>(s1s, __builtin_convertvector(last, simd::Vec<int32_t, N>));
-        for (int m = 0; m < N && r0 + m <= t1; ++m) {
-            const int it = r0 + m, s0 = s0s[m], s1 = s1s[m];
-            if (s0 > s1) continue;
-            const double tt = tts[m], ctt = ctts[m];
-            // take(in, w, is0) weighs the texels is0 + j of the lanes j in the
-            // bits in, their weights w, in column order.
-            auto groups = [&](auto&& take) FFMIP_LANES_INLINE_ATTR {
-                const V row_last = simd::splat<N>(last[m]);
-                V col = first[m] + lane;  // whole numbers: exact
-                for (int is0 = s0; is0 <= s1; is0 += N, col += static_cast<double>(N)) {
-                    group(col, row_last, tt, ctt,
-                          [&](unsigned in, const V& w) FFMIP_LANES_INLINE_ATTR { take(in, w, is0); });
-                }
-            };
-            if (whole >> m & 1) {
-                const Color4* texel = &lv.at(0, it);
-                const int n = m + 1;
-                if (kPairRows && s1 - s0 < H && n < N && r0 + n <= t1 && (whole >> n & 1) && s1s[n] - s0s[n] < H) {
-                    const V col = simd::select<N>(low, simd::splat<N>(first[m]), simd::splat<N>(first[n])) + half_lane;
-                    const V row_last = simd::select<N>(low, simd::splat<N>(last[m]), simd::splat<N>(last[n]));
-                    const V tt2 = simd::select<N>(low, simd::splat<N>(tt), simd::splat<N>(tts[n]));
-                    const V ctt2 = simd::select<N>(low, simd::splat<N>(ctt), simd::splat<N>(ctts[n]));
-                    group(col, row_last, tt2, ctt2, [&](unsigned in, const V& w) FFMIP_LANES_INLINE_ATTR {
-                        weigh_lanes(texel + s0, in & kLowLanes, w, kLowLanes);
-                        // Lane H + j holds column s0s[n] + j of row it + 1.
-                        weigh_lanes(&lv.at(0, it + 1) + s0s[n] - H, in & ~kLowLanes, w, kAllLanes & ~kLowLanes);
-                    });
-                    ++m;
-                    continue;
-                }
-                groups([&](unsigned in, const V& w, int is0)
-                           FFMIP_LANES_INLINE_ATTR { weigh_lanes(texel + is0, in, w, kAllLanes); });
-                continue;
-            }
-            int row = it;
+        const V count = last - first + 1.0;
+        const unsigned some = lane_bits<N>(count > 0.0);  // the rows with texels
+        // The rows whose texels [s0, s1] all lie inside the level (no wrap),
+        // those whose columns do, and the inside rows' first texels' offsets
+        // (whole numbers below the level's size: exact).
+        const simd::Mask<N> columns_in = (first >= 0.0) & (last < width);
+        const unsigned whole = lane_bits<N>((rows >= 0.0) & (rows < static_cast<double>(lv.height)) & columns_in);
+        const unsigned wrap_v_only = lane_bits<N>(columns_in) & ~whole;
+        const V offsets = rows * width + first;
+        const I s0s = __builtin_convertvector(first, I), ns = __builtin_convertvector(count, I);
+        // Row m's texels j, in lane m of step j, or (a row longer than a tile
+        // holds) a row at a time in steps of N columns.
+        auto weigh_row = [&](int m, int j0, int n, int stride, const int32_t* q) FFMIP_LANES_INLINE_ATTR {
+            if (whole >> m & 1) return weigh_texels(texels0 + static_cast<int64_t>(offsets[m]) + j0, q, n, stride);
+            int row = r0 + m;
             const bool row_in = wrap_index(row, lv.height, mip.wrap_v());
-            groups([&](unsigned in, const V& w, int is0) FFMIP_LANES_INLINE_ATTR {
-                for (; in; in &= in - 1) {
-                    const int j = __builtin_ctz(in);
-                    int c = is0 + j;
-                    if (row_in && wrap_index(c, lv.width, mip.wrap_u())) {
-                        weigh(w[j], lv.at(c, row));
-                    } else {
-                        weight += w[j];  // black: zero
-                    }
-                }
-            });
+            if (wrap_v_only >> m & 1) {
+                if (row_in) return weigh_texels(&lv.at(s0s[m] + j0, row), q, n, stride);
+                return weigh_black(q, n, stride);
+            }
+            weigh_wrapped(row, row_in, s0s[m] + j0, q, n, stride);
+        };
+        if (lane_max<N>(count) <= kTileColumns) {
+            fill(first, 1.0, last, tts, ctts, static_cast<int>(lane_max<N>(count)));
+            for (unsigned b = some; b; b &= b - 1) {
+                const int m = __builtin_ctz(b);
+                weigh_row(m, 0, ns[m], N, index + m);
+            }
+            continue;
+        }
+        for (unsigned b = some; b; b &= b - 1) {
+            const int m = __builtin_ctz(b);
+            const V row_last = simd::splat<N>(last[m]), tt = simd::splat<N>(tts[m]), ctt = simd::splat<N>(ctts[m]);
+            for (int j0 = 0; j0 < ns[m]; j0 += kTileColumns * N) {
+                const int n = std::min(kTileColumns * N, ns[m] - j0);
+                fill(first[m] + j0 + lane, static_cast<double>(N), row_last, tt, ctt, (n + N - 1) / N);
+                weigh_row(m, j0, n, 1, index);
+            }
         }
     }
     // The unit disc lies inside the ellipse (M >= I), and a disc of radius 1
