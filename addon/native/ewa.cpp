@@ -71,8 +71,8 @@ FFMIP_LANES_INLINE unsigned lane_bits(const simd::Mask<N>& m) {
 template <int N>
 FFMIP_LANES_INLINE simd::Vec<double, N> lane_sqrt(const simd::Vec<double, N>& v) {
 #if defined(FFMIP_ISA_AVX512)
-    // The masked AVX-512 forms (here and in lut_weights): GCC 12 warns of the
-    // unmasked ones' undefined source.
+    // The masked AVX-512 form: GCC 12 warns of the unmasked one's undefined
+    // source.
     if constexpr (N == 8) {
         const __m512d x = reinterpret_cast<__m512d>(v);
         return reinterpret_cast<simd::Vec<double, N>>(_mm512_mask_sqrt_pd(x, 0xff, x));
@@ -138,9 +138,9 @@ Channels ewa_level(const MipMap& mip, int l, const EwaEllipses<M>& e, int k, int
     constexpr int N = simd::kDoubleLanes;
     using V = simd::Vec<double, N>;
     using I = simd::Vec<int32_t, N>;
-    double offsets[N];
-    for (int m = 0; m < N; ++m) offsets[m] = m;
-    const V lane = simd::load<N>(offsets);
+    double lanes[N];
+    for (int m = 0; m < N; ++m) lanes[m] = m;
+    const V lane = simd::load<N>(lanes);
     Channels sum = {0, 0, 0, 0};
     double weight = 0;
     int64_t weighed = 0;  // texels, counted here and not through the reference
@@ -166,36 +166,34 @@ Channels ewa_level(const MipMap& mip, int l, const EwaEllipses<M>& e, int k, int
             simd::store<N>(index + j * N, __builtin_convertvector(q, I));
         }
     };
-    // Weighs the n texels p[j] in column order whose LUT indices are q[j
-    // stride].
+    // take(j, w) for the texels j < n in column order whose LUT indices q[j
+    // stride] lie inside the ellipse, w their weights; counts them.
+    auto each_inside = [&](const int32_t* q, int n, int stride, auto&& take) FFMIP_LANES_INLINE_ATTR {
+        for (int j = 0; j < n; ++j) {
+            if (q[j * stride] < 0) continue;
+            ++weighed;
+            take(j, lut[q[j * stride]]);
+        }
+    };
+    // Weighs those of the texels p[0..n).
     auto weigh_texels = [&](const Color4* p, const int32_t* q, int n, int stride) FFMIP_LANES_INLINE_ATTR {
-        for (int j = 0; j < n; ++j) {
-            if (q[j * stride] < 0) continue;
-            ++weighed;
-            weigh(lut[q[j * stride]], p[j]);
-        }
+        each_inside(q, n, stride, [&](int j, double w) FFMIP_LANES_INLINE_ATTR { weigh(w, p[j]); });
     };
-    // The weights of n black texels (zero) whose LUT indices are q[j stride].
-    auto weigh_black = [&](const int32_t* q, int n, int stride) {
-        for (int j = 0; j < n; ++j) {
-            if (q[j * stride] < 0) continue;
-            ++weighed;
-            weight += lut[q[j * stride]];
-        }
+    // The same for black texels (zero).
+    auto weigh_black = [&](const int32_t* q, int n, int stride) FFMIP_LANES_INLINE_ATTR {
+        each_inside(q, n, stride, [&](int, double w) FFMIP_LANES_INLINE_ATTR { weight += w; });
     };
-    // The same for the n texels from column s0 of row it, the columns through the wrap.
+    // The same for the n texels from column s0 of row (row_in: inside the
+    // level, else black), the columns through the wrap.
     auto weigh_wrapped = [&](int row, bool row_in, int s0, const int32_t* q, int n, int stride) FFMIP_LANES_INLINE_ATTR {
-        for (int j = 0; j < n; ++j) {
-            if (q[j * stride] < 0) continue;
-            ++weighed;
-            const double w = lut[q[j * stride]];
+        each_inside(q, n, stride, [&](int j, double w) FFMIP_LANES_INLINE_ATTR {
             int c = s0 + j;
             if (row_in && wrap_index(c, lv.width, mip.wrap_u())) {
                 weigh(w, lv.at(c, row));
             } else {
                 weight += w;  // black: zero
             }
-        }
+        });
     };
     const Color4* texels0 = lv.texels.data();
     const double width = lv.width;
