@@ -107,7 +107,7 @@ using Channels = simd::Vec<double, 4>;
 
 // LUT indices a tile holds per lane (ewa_level): kTileColumns columns of N
 // rows, or kTileColumns lane groups of one row's columns.
-constexpr int kTileColumns = 16;
+constexpr int kTileColumns = 32;
 
 // The largest lane of v.
 template <int N>
