@@ -125,7 +125,19 @@ FFMIP_LANES_INLINE void transpose_rounds(Vec<T, N>* r, std::integer_sequence<int
 // or back.
 template <int N, class T>
 FFMIP_LANES_INLINE void transpose(Vec<T, N>* r) {
-    if constexpr (N > 1) detail::transpose_rounds<N, 1, T>(r, std::make_integer_sequence<int, N>{});
+    if constexpr (N == 4 && sizeof(T) == 4) {
+        // Four 32-bit lanes (one 128-bit register): the rounds' element
+        // exchanges take two instructions each there, the classic interleaves
+        // one (punpck{l,h}dq, then punpck{l,h}qdq), eight in all.
+        const Vec<T, 4> t0 = __builtin_shufflevector(r[0], r[1], 0, 4, 1, 5);
+        const Vec<T, 4> t1 = __builtin_shufflevector(r[0], r[1], 2, 6, 3, 7);
+        const Vec<T, 4> t2 = __builtin_shufflevector(r[2], r[3], 0, 4, 1, 5);
+        const Vec<T, 4> t3 = __builtin_shufflevector(r[2], r[3], 2, 6, 3, 7);
+        r[0] = __builtin_shufflevector(t0, t2, 0, 1, 4, 5), r[1] = __builtin_shufflevector(t0, t2, 2, 3, 6, 7);
+        r[2] = __builtin_shufflevector(t1, t3, 0, 1, 4, 5), r[3] = __builtin_shufflevector(t1, t3, 2, 3, 6, 7);
+    } else if constexpr (N > 1) {
+        detail::transpose_rounds<N, 1, T>(r, std::make_integer_sequence<int, N>{});
+    }
 }
 
 // Whether any lane of m is set.
