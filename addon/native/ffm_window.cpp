@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "ffm_internal.h"
+#include "simd.h"
 
 #include "isa_begin.h"
 
@@ -88,6 +89,30 @@ Color4 weighted_window(int a, int b, const float* w, int first, float total, Tex
     const int width = A ? A : a, height = B ? B : b;
     const Color4 anchor = texel(first % width, first / width);
     Lanes4 sum = {0.f, 0.f, 0.f, 0.f};
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    if constexpr (A > 0 && A % 2 == 0 && (A * B) % 8 == 0 && std::is_reference_v<decltype(texel(0, 0))>) {
+        // Rows in place: two neighbours' differences and products in one
+        // 8-float register (A even, so a pair never straddles a row), their
+        // weights spread from eight loaded at once; the sum still adds
+        // texel by texel in window order, as below.
+        using V8 = simd::Vec<float, 8>;
+        const V8 anchor2 = __builtin_shufflevector(anchor.v, anchor.v, 0, 1, 2, 3, 0, 1, 2, 3);
+        for (int t = 0; t < A * B; t += 8) {
+            const V8 w8 = simd::load<8>(w + t);
+            auto pair = [&](int u, auto spread) {
+                const V8 d = simd::load<8>(&texel(u % A, u / A).v[0]) - anchor2;
+                const V8 p = d * spread;
+                sum = sum + __builtin_shufflevector(p, p, 0, 1, 2, 3);
+                sum = sum + __builtin_shufflevector(p, p, 4, 5, 6, 7);
+            };
+            pair(t, __builtin_shufflevector(w8, w8, 0, 0, 0, 0, 1, 1, 1, 1));
+            pair(t + 2, __builtin_shufflevector(w8, w8, 2, 2, 2, 2, 3, 3, 3, 3));
+            pair(t + 4, __builtin_shufflevector(w8, w8, 4, 4, 4, 4, 5, 5, 5, 5));
+            pair(t + 6, __builtin_shufflevector(w8, w8, 6, 6, 6, 6, 7, 7, 7, 7));
+        }
+        return {anchor.v + sum * (1.0f / total)};
+    }
+#endif
     for (int y = 0; y < height; ++y)
         for (int x = 0; x < width; ++x) sum = sum + (texel(x, y).v - anchor.v) * w[y * width + x];
     return {anchor.v + sum * (1.0f / total)};
