@@ -17,6 +17,8 @@
 
 #include "isa_begin.h"
 
+#include "simd_isa.h"
+
 namespace ffmip::FFMIP_ISA_NS {
 
 namespace {
@@ -145,7 +147,9 @@ namespace {
 
 // What plan_lanes leaves for N footprints besides their plans, footprint k's
 // in element k: the candidates and the first level the search tries, for the
-// footprints whose plan the search still has to find.
+// footprints whose plan the search still has to find (written only for the
+// lane groups that hold one, where plan_lanes returns false: elements of the
+// others are left unset).
 template <int N>
 struct PlanLanes {
     int64_t i0[N], i1[N], level0[N], level1[N], second_nearer[N];
@@ -183,9 +187,10 @@ FFMIP_LANES_INLINE void store_plans(const simd::Vec<int32_t, L>* field, int fiel
 // snap()'s, choose()'s and place()'s, lane by lane. Without fit, eq 11's
 // level and shape are the plan (its first four fields); with it, where
 // neither candidate holds the corners snapped at the search's first level,
-// the search finds the plan (r.placed).
+// the search finds the plan (r.placed). Returns whether every plan is whole
+// (r then left as it was).
 template <int L, int N>
-FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int top, const Vec2* level_scale,
+FFMIP_LANES_INLINE bool plan_lanes(const QuadLanes<L>& q, int M, int last, int top, const Vec2* level_scale,
                                    Snapping snapping, bool fit, PlanLanes<N>& r, int g, FFMFilter::Plan* out) {
     using D = simd::Vec<double, L>;
     using I = simd::Vec<int64_t, L>;
@@ -229,11 +234,13 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
     };
     const I level0 = level_of(i0), level1 = level_of(i1);
     const I second_nearer = (I)(aspect(i1) < aspect(i0));
-    // The plan's first four fields (choose()) for shape index i at level l.
+    // The plan's first four fields (choose()) for shape index i at level l:
+    // a and b from the one index narrowed (32-bit shifts, as the fields are).
     I32 field[20];
     auto choose = [&](const I& i, const I& l) {
-        field[0] = narrow(l), field[1] = narrow(i);
-        field[2] = narrow(one << (i + 1)), field[3] = narrow(M_i >> (i + 1));
+        const I32 shift = narrow(i) + 1;
+        field[0] = narrow(l), field[1] = shift - 1;
+        field[2] = simd::splat<L>(int32_t{1}) << shift, field[3] = simd::splat<L>(int32_t{M}) >> shift;
     };
     if (!fit) {
         // finish_plan's choice without the fit step: eq 11's finer level, on
@@ -241,18 +248,14 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
         const I second = (level1 < level0) | ((level1 == level0) & second_nearer);
         choose(second ? i1 : i0, second ? level1 : level0);
         store_plans<L>(field, 4, out);
-        simd::store<L>(r.placed + g, ~zero);
-        return;
+        return true;
     }
-    simd::store<L>(r.i0 + g, i0), simd::store<L>(r.i1 + g, i1);
-    simd::store<L>(r.level0 + g, level0), simd::store<L>(r.level1 + g, level1);
-    simd::store<L>(r.second_nearer + g, second_nearer);
 
     // The search's first level, and the corners snapped there (snap()).
     const int64_t slack = snapping == Snapping::Integer ? 1 : 0;
     const I start = imax(imin(level0, level1) - slack, zero);
-    D sx, sy;
-    for (int i = 0; i < L; ++i) sx[i] = level_scale[start[i]].x, sy[i] = level_scale[start[i]].y;
+    static_assert(sizeof(Vec2) == 2 * sizeof(double), "level_scale's x and y interleave");
+    const D sx = gather<L>(&level_scale[0].x, start * 2), sy = gather<L>(&level_scale[0].y, start * 2);
     const double offset = snapping == Snapping::Midpoint ? 0.0 : 0.5;
     I32 gx[4], gy[4];
     for (int c = 0; c < 4; ++c) {
@@ -262,7 +265,6 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
     const I32 x0 = imin(imin(gx[0], gx[1]), imin(gx[2], gx[3])), y0 = imin(imin(gy[0], gy[1]), imin(gy[2], gy[3]));
     const I32 w = imax(imax(gx[0], gx[1]), imax(gx[2], gx[3])) - x0;
     const I32 h = imax(imax(gy[0], gy[1]), imax(gy[2], gy[3])) - y0;
-    simd::store<L>(r.start + g, start);
     // fits() for each candidate's grid (snap_positions: a or a + 1 positions).
     const I w64 = __builtin_convertvector(w, I), h64 = __builtin_convertvector(h, I);
     auto holds = [&](const I& i, const I& level) {
@@ -270,19 +272,27 @@ FFMIP_LANES_INLINE void plan_lanes(const QuadLanes<L>& q, int M, int last, int t
         return (level <= start + slack) & (w64 < a + slack) & (h64 < b + slack);
     };
     const I ok0 = (I)holds(i0, level0), ok1 = (I)holds(i1, level1);
-    simd::store<L>(r.placed + g, ok0 | ok1);
+    // What the search needs, only where it has a footprint to search for.
+    const bool whole = !simd::any<L>(~(ok0 | ok1));
+    if (!whole) {
+        simd::store<L>(r.placed + g, ok0 | ok1);
+        simd::store<L>(r.i0 + g, i0), simd::store<L>(r.i1 + g, i1);
+        simd::store<L>(r.level0 + g, level0), simd::store<L>(r.level1 + g, level1);
+        simd::store<L>(r.second_nearer + g, second_nearer), simd::store<L>(r.start + g, start);
+    }
     // Where either holds them, the plan at the first level (finish_plan's
     // choice, then place()); elsewhere the search overwrites what is stored.
     const I second = ok1 & (~ok0 | second_nearer);
     const I shape = second ? i1 : i0;
     choose(shape, start);
-    const I32 grid_w = narrow((one << (shape + 1)) + slack);
+    const I32 grid_w = field[2] + static_cast<int32_t>(slack);
     field[4] = x0, field[5] = y0, field[6] = w, field[7] = h;
     for (int c = 0; c < 4; ++c) {
         field[8 + c] = gx[c] - x0, field[12 + c] = gy[c] - y0;
         field[16 + c] = field[8 + c] + field[12 + c] * grid_w;
     }
     store_plans<L>(field, 20, out);
+    return whole;
 }
 
 }  // namespace
@@ -311,11 +321,11 @@ void FFMFilter::plan_quads(const Quad* q0, int n, bool fit, Plan* p, bool* plann
     FFMIP_DCHECK(n >= 1 && n <= L);
     PlanLanes<L> r;
     Plan lanes[L];
-    plan_lanes<L>(load_quads<L>(&q0[0].p[0].x, n), opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1,
-                  level_scale_.data(), opt_.snapping, fit, r, 0, lanes);
+    const bool whole = plan_lanes<L>(load_quads<L>(&q0[0].p[0].x, n), opt_.M, static_cast<int>(shapes_.size()) - 1,
+                                     mip_.levels() - 1, level_scale_.data(), opt_.snapping, fit, r, 0, lanes);
     for (int k = 0; k < n; ++k) {
         p[k] = lanes[k];
-        planned[k] = finish_plan(q0[k], r, k, p[k]);
+        planned[k] = whole || finish_plan(q0[k], r, k, p[k]);
     }
 }
 
@@ -334,10 +344,10 @@ void FFMFilter::plan_block(const Footprint* fp, int n, bool fit, Quad* q0, Plan*
         } else {
             q = load_quads<L>(&q0[g].p[0].x, L);
         }
-        plan_lanes<L>(q, opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1, level_scale_.data(),
-                      opt_.snapping, fit, r, g, window + g);
+        const bool whole = plan_lanes<L>(q, opt_.M, static_cast<int>(shapes_.size()) - 1, mip_.levels() - 1,
+                                         level_scale_.data(), opt_.snapping, fit, r, g, window + g);
+        for (int k = g; k < g + L; ++k) planned[k] = whole || finish_plan(q0[k], r, k, window[k]);
     }
-    for (int k = 0; k < n; ++k) planned[k] = finish_plan(q0[k], r, k, window[k]);
 }
 
 bool FFMFilter::search(const Quad& q0, const Candidates& c, int from, Plan& best) const {

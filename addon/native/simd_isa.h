@@ -33,4 +33,21 @@ FFMIP_LANES_INLINE Color4 narrow(const simd::Vec<double, 4>& c) {
 #endif
 }
 
+// Lane i: base[index[i]], the loads the lane loop below makes (AVX2 and
+// AVX-512 gather them in one instruction); every index must be in bounds.
+template <int L>
+FFMIP_LANES_INLINE simd::Vec<double, L> gather(const double* base, const simd::Vec<int64_t, L>& index) {
+#if defined(FFMIP_ISA_AVX512)
+    if constexpr (L == 8)
+        return reinterpret_cast<simd::Vec<double, 8>>(_mm512_i64gather_pd(reinterpret_cast<__m512i>(index), base, 8));
+#endif
+#if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
+    if constexpr (L == 4)
+        return reinterpret_cast<simd::Vec<double, 4>>(_mm256_i64gather_pd(base, reinterpret_cast<__m256i>(index), 8));
+#endif
+    simd::Vec<double, L> v;
+    for (int i = 0; i < L; ++i) v[i] = base[index[i]];
+    return v;
+}
+
 }  // namespace ffmip::FFMIP_ISA_NS
