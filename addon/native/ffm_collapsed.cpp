@@ -75,15 +75,21 @@ Sample midline_mean(const MipMap& mip, int l, const Midline& m, FilterPath path)
     // piece starts where the one before it ended (walk_segment), at the same
     // point, so its start's parameter is the one computed for that end.
     double t_end = dot(from - from, d) * inv_length2;
-    walk_segment(from, to, [&](int i, int j, Vec2 s, Vec2 e) {
-        FFMIP_DCHECK(dot(s - from, d) * inv_length2 == t_end);
-        const double t0 = t_end, t1 = dot(e - from, d) * inv_length2;
-        t_end = t1;
-        const double w = (t1 - t0) * (w_from + (w_to - w_from) * (0.5 * (t0 + t1)));
-        ++r.texels;
-        if (!(w > 0)) return;
-        mean.add(inside ? lv.at(i, j) : mip.texel(l, i, j), static_cast<float>(w));
-    });
+    // The walk once for texels read in place and once with the wrap rules, so
+    // that no piece tests which.
+    auto walk = [&](auto texel) {
+        walk_segment(from, to, [&](int i, int j, Vec2 s, Vec2 e) {
+            FFMIP_DCHECK(dot(s - from, d) * inv_length2 == t_end);
+            const double t0 = t_end, t1 = dot(e - from, d) * inv_length2;
+            t_end = t1;
+            const double w = (t1 - t0) * (w_from + (w_to - w_from) * (0.5 * (t0 + t1)));
+            ++r.texels;
+            if (!(w > 0)) return;
+            mean.add(texel(i, j), static_cast<float>(w));
+        });
+    };
+    if (inside) walk([&](int i, int j) -> const Color4& { return lv.at(i, j); });
+    else walk([&](int i, int j) { return mip.texel(l, i, j); });
     if (mean.weight() > 0) r.color = mean.mean();
     return r;
 }
