@@ -161,7 +161,17 @@ bool filter_window(const MipMap& mip, const FFMFilter::Plan& p, const W* w1, con
         });
         if (unrolled) return true;
     }
-    color = weighted_window<0, 0>(p.a, p.b, w, first, total, wrapped_texels(mip, p.level, p.x0, p.y0));
+    // Across an edge, with the wrap rules (mip.texel's), each column and row
+    // wrapped once rather than at every texel: -1 where Black leaves it outside.
+    // All M / 2 of each (the most a shape has), so that every entry is set.
+    FFMIP_DCHECK(p.a <= M / 2 && p.b <= M / 2);
+    int column[M / 2], row[M / 2];
+    auto wrapped = [](int i, int n, Wrap wrap) { return wrap_index(i, n, wrap) ? i : -1; };
+    for (int x = 0; x < M / 2; ++x) column[x] = wrapped(p.x0 + x, lv.width, mip.wrap_u());
+    for (int y = 0; y < M / 2; ++y) row[y] = wrapped(p.y0 + y, lv.height, mip.wrap_v());
+    color = weighted_window<0, 0>(p.a, p.b, w, first, total, [&](int x, int y) {
+        return column[x] < 0 || row[y] < 0 ? Color4{} : lv.at(column[x], row[y]);
+    });
     return true;
 }
 
