@@ -38,8 +38,11 @@ FFMIP_LANES_INLINE Color4 narrow(const simd::Vec<double, 4>& c) {
 template <int L>
 FFMIP_LANES_INLINE simd::Vec<double, L> gather(const double* base, const simd::Vec<int64_t, L>& index) {
 #if defined(FFMIP_ISA_AVX512)
+    // The masked form with every lane set: GCC 12's unmasked one starts from
+    // an undefined register, which -Wmaybe-uninitialized reports.
     if constexpr (L == 8)
-        return reinterpret_cast<simd::Vec<double, 8>>(_mm512_i64gather_pd(reinterpret_cast<__m512i>(index), base, 8));
+        return reinterpret_cast<simd::Vec<double, 8>>(
+            _mm512_mask_i64gather_pd(_mm512_setzero_pd(), 0xff, reinterpret_cast<__m512i>(index), base, 8));
 #endif
 #if defined(FFMIP_ISA_AVX2) || defined(FFMIP_ISA_AVX512)
     if constexpr (L == 4)
