@@ -89,7 +89,18 @@ def filter_view(mip: api.MipMap, quads: np.ndarray, mask: np.ndarray, options: F
     alpha = mask, FilterResult of the masked pixels, seconds: the wall time
     of the filter call)."""
     mask = np.asarray(mask, bool)
-    selected = quads[mask]  # gathered outside the timing: seconds measure the filter alone
+    return filter_selected(mip, quads[mask], mask, options, **fields)
+
+
+def filter_selected(mip: api.MipMap, selected: np.ndarray, mask: np.ndarray, options: FilterOptions | str, /,
+                    **fields):
+    """:func:`filter_view` for a caller that has gathered the masked pixels'
+    quads already (selected (N, 4, 2), N = mask.sum(), in the mask's row-major
+    order): a bake filters one view in several modes and gathers it once."""
+    mask = np.asarray(mask, bool)
+    if len(selected) != np.count_nonzero(mask):
+        raise ValueError(f"selected holds {len(selected)} quads; the mask selects {np.count_nonzero(mask)} pixels")
+    # Gathered outside the timing: seconds measure the filter alone.
     t0 = time.perf_counter()
     res = api.filter(mip, selected, options, **fields)
     seconds = time.perf_counter() - t0

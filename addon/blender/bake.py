@@ -7,6 +7,7 @@ texture and footprints from bpy and drives it.
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from dataclasses import dataclass, field
@@ -102,6 +103,12 @@ class FrameView:
     footprints: fpm.Footprints
     seconds: float
     header: dict
+
+    @functools.cached_property
+    def selected(self) -> np.ndarray:
+        """The quads of the pixels that see a textured surface, (N, 4, 2):
+        gathered at the first mode's filter, once for every mode."""
+        return self.footprints.quads[self.footprints.mask]
 
 
 class Bake:
@@ -253,7 +260,7 @@ class Bake:
         levels and weight tables the frame reads are built, so that the
         timings :meth:`filter_frame` records afterwards measure filtering,
         not a cold start."""
-        quads = view.footprints.quads[view.footprints.mask][::16]
+        quads = view.selected[::16]
         for mode in self.modes:
             api.filter(self._mip, quads, self._mode_options[mode])
 
@@ -262,7 +269,7 @@ class Bake:
         mode's stats.json (atomically); returns the paths written. Touches no bpy data."""
         fp, frame = view.footprints, view.frame
         options = self._mode_options[mode]
-        rgba, res, secs = writer.filter_view(self._mip, fp.quads, fp.mask, options)
+        rgba, res, secs = writer.filter_selected(self._mip, view.selected, fp.mask, options)
         st = writer.view_stats(res, fp.mask, secs if self.timing else None, mode=mode, frame=frame)
         st["clipped_pixels"] = int(fp.clipped.sum())
         if self.timing:

@@ -29,6 +29,16 @@ def test_stats_of_ffm_adaptive_path_distribution():
     json.dumps(st)
 
 
+def test_filter_selected_is_filter_view_on_quads_gathered_once():
+    quads, mask = synthetic.plane_view(40, 24)
+    mip = ffmip.MipMap(synthetic.checkerboard(64))
+    rgba, res, _ = bake.filter_view(mip, quads, mask, "ffm")
+    again, res2, _ = bake.filter_selected(mip, quads[mask], mask, "ffm")
+    assert np.array_equal(rgba, again) and np.array_equal(res.colors, res2.colors)
+    with pytest.raises(ValueError, match=f"selected holds {mask.sum() - 1} quads; the mask selects {mask.sum()}"):
+        bake.filter_selected(mip, quads[mask][1:], mask, "ffm")
+
+
 def test_check_modes():
     assert bake.check_modes("ffm, trilinear,ffm") == ["ffm", "trilinear"]
     assert bake.check_modes("all") == list(ffmip.MODES)

@@ -70,6 +70,28 @@ def test_bake_images_are_the_filtered_footprints(scenes, tmp_path):
     assert np.array_equal(res.last["ffm"], got)
 
 
+def test_a_frame_gathers_its_footprints_once_for_every_mode(scenes, tmp_path, monkeypatch):
+    """Each mode of a frame filters the same gathered quads (FrameView.selected),
+    and gets what ffmip.filter gives on them."""
+    scene = _small_checkerboard(scenes)
+    job = bake.Bake(scene, out=tmp_path, image="checkerboard", modes="trilinear,ffm,reference")
+    job.prepare()
+    view = job.frame_footprints(1)
+    given = []
+    filter_selected = writer.filter_selected
+    monkeypatch.setattr(writer, "filter_selected", lambda mip, selected, *a, **k: given.append(selected) or
+                        filter_selected(mip, selected, *a, **k))
+    for mode in job.modes:
+        job.filter_frame(view, mode)
+    job.finish()
+    fp = view.footprints
+    assert len(given) == 3 and all(q is given[0] for q in given)
+    assert np.array_equal(given[0], fp.quads[fp.mask])
+    for mode in job.modes:
+        want = ffmip.filter(job.mip, fp.quads[fp.mask], mode).colors
+        assert np.array_equal(job.result.last[mode][fp.mask, :3], want), mode
+
+
 def test_bake_animation_frame_range(scenes, tmp_path):
     scene = _small_checkerboard(scenes)
     cam = scene.camera
