@@ -100,7 +100,7 @@ def filter_selected(mip: api.MipMap, selected: np.ndarray, mask: np.ndarray, opt
     mask = np.asarray(mask, bool)
     if len(selected) != np.count_nonzero(mask):
         raise ValueError(f"selected holds {len(selected)} quads; the mask selects {np.count_nonzero(mask)} pixels")
-    # Gathered outside the timing: seconds measure the filter alone.
+    # The caller gathered the quads before: seconds measure the filter alone.
     t0 = time.perf_counter()
     res = api.filter(mip, selected, options, **fields)
     seconds = time.perf_counter() - t0
