@@ -3,7 +3,7 @@
 Runs, each in a child process of this interpreter: the report
 (``python -m ffmip report``, into docs/report beside the doc: speed against
 error of every mode and peer, and every claim and target), threads.py (two threads against one), huge_pages.py (MIP levels
-on huge pages or not), filter_modes.py --against 990891f and
+on huge pages or not), prefetch.py (the texel prefetch policies), filter_modes.py --against 990891f and
 instruction_counts.py --against 990891f (issue 16's kernels against the build
 before them; the counts need valgrind and are skipped where it is missing),
 footprints_blender.py (with its bakes --against 990891f) and farm_overhead.py
@@ -98,6 +98,12 @@ SECTIONS = [
         "The same calls in child processes with transparent huge pages allowed and switched off "
         "(prctl), on a large random RGBA float texture; below 1, huge pages are faster.",
         needs="linux"),
+    Section(
+        "Texel prefetches", "prefetch.py",
+        (), ("--footprints", "200", "--repeats", "1", "--size", "64", "--plane", "48"),
+        "Each mode under each of the block loop's prefetch policies (docs/decisions.md, \"Texel prefetches\"), "
+        "call by call, each call with the texture out of the caches; below 1, asking for the texels ahead "
+        "paid. The default asks only for scattered blocks."),
     Section(
         "Data-parallel kernels (issue 16)", "filter_modes.py",
         ("--against", ISSUE_16_BASE, "--repeats", "4"),

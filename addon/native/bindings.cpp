@@ -17,6 +17,7 @@
 #include "mipmap.h"
 #include "options.h"
 #include "parallel.h"
+#include "prefetch.h"
 #include "tables.h"
 
 namespace py = pybind11;
@@ -332,6 +333,16 @@ PYBIND11_MODULE(_native, m) {
     });
     m.def("set_worker_spin_us", &set_worker_spin_us, py::arg("microseconds"));
     m.def("worker_spin_us", &worker_spin_us);
+    // benchmarks/prefetch.py's switch (prefetch.h): "scattered", "always" or
+    // "never"; returns the policy before.
+    static const char* const kPrefetchPolicies[] = {"scattered", "always", "never"};
+    m.def("set_prefetch_policy", [](const std::string& name) {
+        for (int p = 0; p < 3; ++p)
+            if (name == kPrefetchPolicies[p])
+                return std::string(kPrefetchPolicies[static_cast<int>(set_prefetch_policy(static_cast<PrefetchPolicy>(p)))]);
+        throw py::value_error("prefetch policy must be one of scattered, always, never; got '" + name + "'");
+    }, py::arg("policy"));
+    m.def("prefetch_policy", [] { return std::string(kPrefetchPolicies[static_cast<int>(prefetch_policy())]); });
     m.def("set_reference_sums_budget", &RowPrefix::set_budget, py::arg("bytes"));
     m.def("reference_sums_budget", &RowPrefix::budget);
     m.def("batch_workers", &batch_workers, py::arg("n"), py::arg("mode"), py::arg("threads"));

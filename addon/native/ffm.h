@@ -97,28 +97,28 @@ class FFMFilter {
         }
     };
 
-    // The adaptive policy (section 3) in two steps: prepare_adaptive_block()
-    // picks each pixel's filter and asks for the texels it reads first (the
-    // bilinear or trilinear taps, or FFM's window), finish_adaptive() filters.
+    // The adaptive policy (section 3) in three steps: prepare_adaptive_block()
+    // picks each pixel's filter, prefetch_adaptive() asks for the texels it
+    // reads first (the bilinear or trilinear taps, or FFM's window),
+    // finish_adaptive() filters.
     struct AdaptivePending : TrilinearPending {  // lambda, uv: the trilinear step's
         enum class Step : uint8_t { Bilinear, Trilinear, FFM, Fallback } step;
         Quad q0;         // fp in level-0 texels (FFM)
         Plan plan;       // FFM's single window
         double la, lb;   // derivative lengths in level-0 texels (FFM)
     };
-    // The steps of fp[0..n) into pending[0..n), their first texels asked for
-    // (n as plan_block takes).
+    // The steps of fp[0..n) into pending[0..n) (n as plan_block takes).
     void prepare_adaptive_block(const Footprint* fp, int n, AdaptivePending* pending) const;
+    void prefetch_adaptive(const AdaptivePending& pending) const;
     Sample finish_adaptive(const AdaptivePending& pending);
     // The adaptive policy on a block of N pixels, as Plans: each pixel's step
-    // picked on its own, the FFM ones planned together (plan_block), and
-    // each pixel's first texels asked for.
+    // picked on its own, the FFM ones planned together (plan_block).
     template <int N>
     struct AdaptivePlans {
         AdaptivePending pending[N];
 
         void plan(const FFMFilter& f, const Footprint* block) { f.prepare_adaptive_block(block, N, pending); }
-        void prefetch(const FFMFilter&, int) const {}
+        void prefetch(const FFMFilter& f, int k) const { f.prefetch_adaptive(pending[k]); }
         Sample finish(FFMFilter& f, int k) const { return f.finish_adaptive(pending[k]); }
     };
     // 0: the paper's structure holds both triangles, 1: it misses one, 2: no

@@ -32,7 +32,6 @@ void FFMFilter::prepare_adaptive_block(const Footprint* fp, int n, AdaptivePendi
         // Smaller than a level-0 texel: bilinear at level 0.
         if (!(q > 1)) {
             next.step = Step::Bilinear;
-            prefetch_bilinear(mip_, 0, next.fp.center());
             continue;
         }
         // Near-isotropic: trilinear's square q x q is close to the true area.
@@ -56,7 +55,6 @@ void FFMFilter::prepare_adaptive_block(const Footprint* fp, int n, AdaptivePendi
         AdaptivePending& next = pending[index[j]];
         next.step = planned[j] ? Step::FFM : Step::Fallback;
         next.plan = window[j];
-        if (planned[j]) prefetch_window(next.plan);
     }
 }
 

@@ -9,13 +9,15 @@
 #include "isa.h"
 #include "check.h"
 #include "ffm.h"
+#include "prefetch.h"
 #include "sampling.h"
 
 namespace ffmip::FFMIP_ISA_NS {
 
-// Inline: Plans::prefetch() and prepare_adaptive_block() call it for every pixel.
+// Inline: Plans::prefetch() and prefetch_adaptive() call it for every pixel.
 inline void FFMFilter::prefetch_window(const Plan& p) const {
     const Level& lv = mip_.level(p.level);
+    if (!worth_prefetching(lv)) return;
     // Every corner in one texel: that texel is all that execute() reads,
     // unless the footprint is thin enough for its midline, which lies in that
     // texel or next to it.
@@ -29,6 +31,16 @@ inline void FFMFilter::prefetch_window(const Plan& p) const {
             prefetch(row);
             prefetch(row + p.a - 1);
         }
+}
+
+inline void FFMFilter::prefetch_adaptive(const AdaptivePending& pending) const {
+    using Step = AdaptivePending::Step;
+    switch (pending.step) {
+        case Step::Bilinear: return prefetch_bilinear(mip_, 0, pending.fp.center());
+        case Step::Trilinear: return prefetch_trilinear(mip_, pending);
+        case Step::FFM: return prefetch_window(pending.plan);
+        case Step::Fallback: return;
+    }
 }
 
 // Inline, with execute(): run_blocks (filter.cpp) calls finish() for every

@@ -5,12 +5,14 @@
 #include "kernels.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "parallel.h"
 #include "ewa.h"
 #include "ffm_internal.h"  // FFMFilter::prefetch_window, inline, for Plans
 #include "footprint_assembly.h"
+#include "prefetch.h"
 #include "sampling.h"
 #include "simd.h"
 
@@ -70,6 +72,25 @@ struct FootprintBlock {
         for (int g = 0; g < count; g += kLanes)
             make_footprints<kLanes>(mip, quads + 8 * (k + g), std::min(kLanes, count - g), fp + g, valid + g);
     }
+
+    // Whether the block's texels are worth asking for ahead: its footprints
+    // are scattered, in place (the first and last lie further apart than
+    // count of the larger one's widths, as in a batch in random order) or in
+    // size (one is over twice as wide as the other: they read different
+    // levels). A width is the longer diagonal's longer axis. An image's neighbouring pixels are neither: their texels are
+    // those the pixels before read (in cache) or next to them (the
+    // hardware's own prefetching streams those), and asking for them cost
+    // more than it saved (docs/decisions.md, "Texel prefetches").
+    bool scattered() const {
+        const Quad &a = fp[0].uv, &b = fp[count - 1].uv;
+        auto width = [](const Quad& q) {
+            const Vec2 d02 = q.p[2] - q.p[0], d13 = q.p[3] - q.p[1];
+            return std::max(std::max(std::abs(d02.x), std::abs(d02.y)), std::max(std::abs(d13.x), std::abs(d13.y)));
+        };
+        const double apart = std::max(std::abs(a.p[0].x - b.p[0].x), std::abs(a.p[0].y - b.p[0].y));
+        const double wa = width(a), wb = width(b);
+        return apart > count * std::max(wa, wb) || std::max(wa, wb) > 2 * std::min(wa, wb);
+    }
 };
 
 // Runs sample(fp) over the batch: the mode is dispatched once per batch, so
@@ -101,10 +122,12 @@ void run_batch(const MipMap& mip, const double* quads, int64_t n, int64_t chunk,
 // A block filter over the batch: Plans<kBlock> (sampling.h, ffm.h) works out a
 // block's texel addresses (in lanes, where it can), asks for one pixel's
 // texels and filters it, each step given the filter f (the MipMap, or the
-// FFMFilter). Each block is planned and its texels asked for while the one
-// before it is finished.
+// FFMFilter). Each block is planned, and where it is scattered (or as
+// prefetch_policy() says) its texels asked for, while the one before it is
+// finished.
 template <template <int> class Plans, class Filter>
 void run_blocks(Filter& f, const MipMap& mip, const double* quads, int64_t n, int threads, const FilterOutput& out) {
+    const PrefetchPolicy policy = prefetch_policy();
     parallel_for(n, kChunk, threads, [&](int64_t begin, int64_t end) {
         const int C = mip.channels();
         const FilterOutput o = out;
@@ -115,6 +138,7 @@ void run_blocks(Filter& f, const MipMap& mip, const double* quads, int64_t n, in
         auto start = [&](Planned& b, int64_t k) {
             b.fps.fill(mip, quads, k, end, n);
             b.plans.plan(f, b.fps.fp);
+            if (policy == PrefetchPolicy::Never || (policy == PrefetchPolicy::Scattered && !b.fps.scattered())) return;
             for (int i = 0; i < b.fps.count; ++i)
                 if (b.fps.valid[i]) b.plans.prefetch(f, i);
         };

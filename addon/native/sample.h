@@ -20,16 +20,6 @@ struct Sample {
     FilterPath path = FilterPath::Invalid;
 };
 
-// Asks the memory system for the cache line holding address; no effect
-// where the compiler has no way to.
-inline void prefetch(const void* address) {
-#if defined(__GNUC__) || defined(__clang__)
-    __builtin_prefetch(address);
-#else
-    (void)address;
-#endif
-}
-
 // Nearest, bilinear and trilinear, and the sampling primitives the other
 // filters build on, are inline in sampling.h.
 

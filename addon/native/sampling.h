@@ -10,6 +10,7 @@
 #include "isa.h"
 #include "sample.h"
 #include "log2.h"
+#include "prefetch.h"
 #include "simd.h"
 
 namespace ffmip::FFMIP_ISA_NS {
@@ -171,11 +172,17 @@ inline Sample sample_trilinear(const MipMap& mip, const Footprint& fp) {
 
 // ---- Trilinear in two steps, for a batch that asks for texels ahead ----------
 
+// Whether level lv is large enough for its texels to leave the caches during a
+// batch: 64 x 64 texels (64 KiB of RGBA floats) and up. Asking for a smaller
+// level's only costs instructions.
+inline bool worth_prefetching(const Level& lv) { return int64_t{lv.width} * lv.height >= 64 * 64; }
+
 // Asks the memory system for the four texels of a cell of level lv, where they
-// lie inside the level (the wrapped ones at an edge are left to the lookup);
-// prefetch_bilinear: those bilinear_at reads at uv in level l.
+// lie inside the level (the wrapped ones at an edge are left to the lookup)
+// and it is worth it; prefetch_bilinear: those bilinear_at reads at uv in
+// level l.
 inline void prefetch_cell(const Level& lv, const BilinearCell& cell) {
-    if (cell.inside(lv)) {
+    if (worth_prefetching(lv) && cell.inside(lv)) {
         const Color4* row0 = &lv.at(cell.i0, cell.j0);
         // A pair of texels (32 bytes) straddles two cache lines one time in four.
         prefetch(row0), prefetch(row0 + 1), prefetch(row0 + lv.width), prefetch(row0 + lv.width + 1);
@@ -186,15 +193,19 @@ inline void prefetch_bilinear(const MipMap& mip, int l, Vec2 uv) {
     prefetch_cell(lv, bilinear_cell(lv, uv));
 }
 
-// prepare_trilinear() plans a pixel (its TrilinearPending, sample.h) and asks
-// for its texels at both levels; finish_trilinear() filters it, with the
-// result of sample_trilinear().
+// prepare_trilinear() plans a pixel (its TrilinearPending, sample.h),
+// prefetch_trilinear() asks for the texels it reads, finish_trilinear()
+// filters it, with the result of sample_trilinear().
 inline void prepare_trilinear(const MipMap& mip, TrilinearPending& p) {
     p.lambda = trilinear_lambda(mip, p.fp);
     p.uv = p.fp.center();
+}
+// The second level only where lambda has a fraction: trilinear_blend reads it
+// only there (magnified footprints, lambda 0, read level 0 alone).
+inline void prefetch_trilinear(const MipMap& mip, const TrilinearPending& p) {
     const int l = static_cast<int>(p.lambda);
     prefetch_bilinear(mip, l, p.uv);
-    if (l + 1 < mip.levels()) prefetch_bilinear(mip, l + 1, p.uv);
+    if (p.lambda > l && l + 1 < mip.levels()) prefetch_bilinear(mip, l + 1, p.uv);
 }
 
 inline Sample finish_trilinear(const MipMap& mip, const TrilinearPending& p) {
@@ -310,9 +321,12 @@ struct TrilinearPlans {
         }
     }
     void prefetch(const MipMap& mip, int k) const {
+        // Level l + 1 is smaller than l: not worth it where l is not.
         const int l = static_cast<int>(lambda[k]);
-        prefetch_cell(mip.level(l), cells[0].cell(k));
-        if (l + 1 < mip.levels()) prefetch_cell(mip.level(l + 1), cells[1].cell(k));
+        const Level& fine = mip.level(l);
+        if (!worth_prefetching(fine)) return;
+        prefetch_cell(fine, cells[0].cell(k));
+        if (lambda[k] > l && l + 1 < mip.levels()) prefetch_cell(mip.level(l + 1), cells[1].cell(k));
     }
     Sample finish(const MipMap& mip, int k) const {
         Sample r;

@@ -76,7 +76,7 @@ def test_performance_doc_quick_run_writes_every_section(tmp_path):
         assert "(report/index.md)" in report and (tmp_path / "report" / "index.md").is_file()
         for link in re.findall(r"\]\((report/[^)]+)\)", report):
             assert (tmp_path / link).is_file(), link
-    for title in ("Two threads against one", "MIP levels on huge pages"):
+    for title in ("Two threads against one", "MIP levels on huge pages", "Texel prefetches"):
         assert "| mode |" in body[title] or "Not run:" in body[title], body[title]
     threads = body["Two threads against one"]
     if "Not run:" not in threads:
