@@ -9,6 +9,7 @@ footprint is four UV corners in order around the pixel, either orientation.
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass
 
@@ -168,6 +169,9 @@ def _quads(quads) -> tuple[np.ndarray, tuple]:
     return np.ascontiguousarray(arr.reshape(-1, 4, 2), dtype=np.float64), lead
 
 
+# One conversion per options value, not per call (a small batch's call paid
+# more for it than for its pixels); callers read the struct and never change it.
+@functools.lru_cache(maxsize=256)
 def _native_options(opt: FilterOptions) -> "_native.FilterOptions":
     # More workers than cores only add wake-ups; results do not depend on the count.
     native = opt.to_native()

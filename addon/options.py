@@ -218,17 +218,34 @@ def as_options(options=None, **fields) -> FilterOptions:
     """``options`` (a :class:`FilterOptions`, a mode name, or None for the
     defaults) with ``fields`` overriding it: how :func:`ffmip.filter` and the
     bake read their options."""
-    if options is None:
-        check_names(fields)
-        return FilterOptions(**fields)
-    if isinstance(options, str):
-        check_names(fields)
-        if "mode" in fields:
-            raise OptionTypeError("mode given twice: as the options argument and as mode=")
-        return FilterOptions(mode=options, **fields)
     if isinstance(options, FilterOptions):
         return options.replace(**fields) if fields else options
-    raise OptionTypeError(f"options must be an ffmip.FilterOptions or a mode name, got {type(options).__name__}")
+    if options is not None and not isinstance(options, str):
+        raise OptionTypeError(f"options must be an ffmip.FilterOptions or a mode name, got {type(options).__name__}")
+    # The checks cost a small batch's call more than its pixels did, so a
+    # mode name's checked options are kept by what was given: each value by
+    # its type and repr, which tell apart what equality does not (1 from
+    # True, -0.0 from 0.0). A refusal raises and is not kept.
+    key = (options, *((name, type(value), repr(value)) for name, value in fields.items()))
+    checked = _CHECKED.get(key)
+    if checked is None:
+        checked = _checked(options, **fields)
+        if len(_CHECKED) >= 256:
+            _CHECKED.clear()
+        _CHECKED[key] = checked
+    return checked
+
+
+_CHECKED: dict[tuple, FilterOptions] = {}
+
+
+def _checked(mode: str | None, /, **fields) -> FilterOptions:
+    check_names(fields)
+    if mode is None:
+        return FilterOptions(**fields)
+    if "mode" in fields:
+        raise OptionTypeError("mode given twice: as the options argument and as mode=")
+    return FilterOptions(mode=mode, **fields)
 
 
 # ---- Command line ---------------------------------------------------------------------

@@ -165,6 +165,31 @@ def test_filter_takes_options_a_mode_name_or_fields(mip):
         ffmip.filter(mip, quads, "ffm", mode="ewa")
 
 
+
+def test_checked_options_are_kept_by_type_and_repr_not_by_equality(mip):
+    # as_options keeps what it checked for a mode name and fields: a value
+    # equal to a kept one but of another type, or another sign of zero, is
+    # checked again, and a refusal is never kept.
+    quads = synthetic.standard_sets(64, n=20)["isotropic"]
+    first = O.as_options("ffm", threads=1, midline_width=0.0)
+    assert O.as_options("ffm", threads=1, midline_width=0.0) is first
+    assert O.as_options("ffm", midline_width=0.0, threads=1) == first
+    assert O.as_options("ffm", threads=np.int64(1), midline_width=0.0) == first
+    assert repr(O.as_options("ffm", threads=1, midline_width=-0.0).midline_width) == "-0.0"
+    for _ in range(2):
+        ffmip.filter(mip, quads, "ffm", threads=1)  # kept; True == 1 is not
+        with pytest.raises(ffmip.OptionTypeError, match="threads must be an int"):
+            ffmip.filter(mip, quads, "ffm", threads=True)
+        ffmip.filter(mip, quads, "ffm", M=16)
+        with pytest.raises(ffmip.OptionTypeError, match="M must be an int"):
+            ffmip.filter(mip, quads, "ffm", M=16.0)
+        with pytest.raises(ffmip.OptionValueError, match="isotropy_limit must be finite"):
+            ffmip.filter(mip, quads, "ffm_adaptive", isotropy_limit=float("nan"))
+        with pytest.raises(ffmip.OptionTypeError, match="unknown filter option 'bogus'"):
+            ffmip.filter(mip, quads, "ffm", bogus=[1])
+    assert np.array_equal(ffmip.filter(mip, quads, "ffm", M=16, threads=1).colors,
+                          ffmip.filter(mip, quads, ffmip.FilterOptions(mode="ffm", M=16, threads=1)).colors)
+
 def _parse(argv, **kw):
     parser = argparse.ArgumentParser()
     O.add_arguments(parser, **kw)
