@@ -100,10 +100,12 @@ SECTIONS = [
         needs="linux"),
     Section(
         "Texel prefetches", "prefetch.py",
-        (), ("--footprints", "200", "--repeats", "1", "--size", "64", "--plane", "48"),
+        ("--scenes", "map,tunnel,grazing_89,camera_animation"),
+        ("--footprints", "200", "--repeats", "1", "--size", "64", "--plane", "48"),
         "Each mode under each of the block loop's prefetch policies (docs/decisions.md, \"Texel prefetches\"), "
         "call by call, each call with the texture out of the caches; below 1, asking for the texels ahead "
-        "paid. The default asks only for scattered blocks."),
+        "paid. The default asks only for scattered blocks. The report's scenes are an image's pixels in order, "
+        "as a bake filters them."),
     Section(
         "Data-parallel kernels (issue 16)", "filter_modes.py",
         ("--against", ISSUE_16_BASE, "--repeats", "4"),

@@ -12,10 +12,12 @@ larger than the caches finds most of it (a repeated small call would find its
 texels cached by the call before, and asking would look worthless). The sets
 are the standard ones of filter_modes.py on a value-noise texture, as
 generated (neighbours close together, their sizes at random) and shuffled
-(neighbours anywhere), and the grazing plane (an image's pixels in order).
+(neighbours anywhere), and the grazing plane (an image's pixels in order);
+--scenes adds scenes of the report (ffmip.report.scenes, with bpy), each with
+its own texture: an image's pixels in order, as a bake filters them.
 
     python benchmarks/prefetch.py [--modes bilinear,trilinear,ffm,ffm_adaptive] [--footprints 20000]
-        [--repeats 11] [--size 1024] [--plane 600]
+        [--repeats 11] [--size 1024] [--plane 600] [--scenes map,tunnel,grazing_89,camera_animation]
 """
 
 from __future__ import annotations
@@ -73,9 +75,15 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=11, help="calls per policy (median)")
     ap.add_argument("--size", type=int, default=1024, help="texture side in texels")
     ap.add_argument("--plane", type=int, default=600, help="grazing plane's side in pixels")
+    ap.add_argument("--scenes", default="", help="comma-separated report scenes to add (needs bpy)")
     args = ap.parse_args(argv)
     mip = ffmip.MipMap(synthetic.value_noise(args.size))
-    sets = sets_in_both_orders(args.size, args.footprints, args.plane)
+    inputs = [(name, mip, quads) for name, quads in sets_in_both_orders(args.size, args.footprints, args.plane).items()]
+    if args.scenes:
+        from ffmip.report import scenes as report_scenes
+
+        built = report_scenes.build(False, args.scenes.split(","), [], lambda message: None).scenes
+        inputs += [(f"scene {s.key}", s.mip, s.quads) for s in built]
     before = ffmip._native.prefetch_policy()
     print(f"### ffmip {ffmip.__version__}: texel prefetch policies (value noise {args.size}², one thread, "
           f"medians of {args.repeats}, kernels {ffmip.isa()})\n")
@@ -84,8 +92,8 @@ def main(argv=None) -> int:
     print("|---|---|---:|---:|---:|---:|---:|")
     try:
         for mode, kw in [(m, kw) for m, kw in MODES if m in args.modes.split(",")]:
-            for name, quads in sets.items():
-                ns = medians(mip, quads, mode, kw, args.repeats)
+            for name, texture, quads in inputs:
+                ns = medians(texture, quads, mode, kw, args.repeats)
                 print(f"| {mode} | {name} | {ns['never']:.1f} | {ns['always']:.1f} | {ns['scattered']:.1f} "
                       f"| {ns['always'] / ns['never']:.2f} | {ns['scattered'] / ns['never']:.2f} |", flush=True)
     finally:

@@ -39,6 +39,12 @@ int64_t chunk_pixels(const FilterOptions& opt) {
 // Pixels ahead whose corners the batch loop asks the memory system for.
 constexpr int64_t kPrefetchAhead = 16;
 
+// Blocks that share one FootprintBlock::scattered() answer under
+// PrefetchPolicy::Scattered: a batch's order and sizes change slowly, and
+// asking every block cost an image's pixels (which never ask) 2-4% in
+// trilinear.
+constexpr int kBlocksPerScatterTest = 4;
+
 // Writes pixel k's sample to the outputs (C channels).
 inline void store(const FilterOutput& o, int C, int64_t k, const Sample& s) {
     float* color = o.colors + k * C;
@@ -135,10 +141,16 @@ void run_blocks(Filter& f, const MipMap& mip, const double* quads, int64_t n, in
             FootprintBlock fps;
             Plans<kBlock> plans;
         } blocks[2] = {};
+        bool ask = policy == PrefetchPolicy::Always;
+        int tested = 0;  // blocks since the last scattered() test
         auto start = [&](Planned& b, int64_t k) {
             b.fps.fill(mip, quads, k, end, n);
             b.plans.plan(f, b.fps.fp);
-            if (policy == PrefetchPolicy::Never || (policy == PrefetchPolicy::Scattered && !b.fps.scattered())) return;
+            if (policy == PrefetchPolicy::Scattered && tested-- == 0) {
+                ask = b.fps.scattered();
+                tested = kBlocksPerScatterTest - 1;
+            }
+            if (!ask) return;
             for (int i = 0; i < b.fps.count; ++i)
                 if (b.fps.valid[i]) b.plans.prefetch(f, i);
         };
