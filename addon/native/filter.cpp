@@ -83,10 +83,11 @@ struct FootprintBlock {
     // are scattered, in place (the first and last lie further apart than
     // count of the larger one's widths, as in a batch in random order) or in
     // size (one is over twice as wide as the other: they read different
-    // levels). A width is the longer diagonal's longer axis. An image's neighbouring pixels are neither: their texels are
-    // those the pixels before read (in cache) or next to them (the
-    // hardware's own prefetching streams those), and asking for them cost
-    // more than it saved (docs/decisions.md, "Texel prefetches").
+    // levels). A width is the longer diagonal's longer axis. An image's
+    // neighbouring pixels are neither: their texels are those the pixels
+    // before read (in cache) or next to them (the hardware's own prefetching
+    // streams those), and asking for them cost more than it saved
+    // (docs/decisions.md, "Texel prefetches").
     bool scattered() const {
         const Quad &a = fp[0].uv, &b = fp[count - 1].uv;
         auto width = [](const Quad& q) {
@@ -142,13 +143,13 @@ void run_blocks(Filter& f, const MipMap& mip, const double* quads, int64_t n, in
             Plans<kBlock> plans;
         } blocks[2] = {};
         bool ask = policy == PrefetchPolicy::Always;
-        int tested = 0;  // blocks since the last scattered() test
+        int blocks_to_test = 0;  // blocks left that take the last scattered() answer
         auto start = [&](Planned& b, int64_t k) {
             b.fps.fill(mip, quads, k, end, n);
             b.plans.plan(f, b.fps.fp);
-            if (policy == PrefetchPolicy::Scattered && tested-- == 0) {
+            if (policy == PrefetchPolicy::Scattered && blocks_to_test-- == 0) {
                 ask = b.fps.scattered();
-                tested = kBlocksPerScatterTest - 1;
+                blocks_to_test = kBlocksPerScatterTest - 1;
             }
             if (!ask) return;
             for (int i = 0; i < b.fps.count; ++i)
